@@ -1,0 +1,35 @@
+# khepera-hil: the two commands a new user needs are `make demo` and `make test`.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+
+.PHONY: demo test test-slow test-all bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[test,plot]'
+	touch $(STAMP)
+
+## make demo: the pipeline end to end on the built-in mock robot, served on a pty
+demo: $(STAMP)
+	$(VENV)/bin/khepera demo
+
+## make test: install the test dependencies and run the whole (fast) suite
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+## make test-slow: the tests marked slow (longer runs), not part of `make test`
+test-slow: $(STAMP)
+	$(PY) -m pytest -q -m slow
+
+test-all: $(STAMP)
+	$(PY) -m pytest -q -m ''
+
+## make bench: every benchmark script, one figure a line
+bench: $(STAMP)
+	@for b in benchmarks/*.py; do $(PY) $$b || exit 1; done
+
+clean:
+	rm -rf $(VENV) build *.egg-info .pytest_cache .hypothesis
