@@ -32,8 +32,9 @@ class MockProcess:
     def start(self) -> "MockProcess":
         cmd = [sys.executable, "-m", "khepera_cli.main", "mock", "serve", *self.args]
         self.proc = subprocess.Popen(
-            cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True
+            cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, stdin=subprocess.DEVNULL, bufsize=0
         )
+        self._buf = b""
         self.port = self._readline()
         second = self._readline()
         if second.startswith("supervisor:"):
@@ -44,17 +45,24 @@ class MockProcess:
         return self
 
     def _readline(self) -> str:
+        """One line of the child's stdout (unbuffered reads, so select() never misses a buffered line)."""
         assert self.proc is not None and self.proc.stdout is not None
+        fd = self.proc.stdout.fileno()
         deadline = time.monotonic() + self.startup_timeout
         while time.monotonic() < deadline:
-            ready, _, _ = select.select([self.proc.stdout], [], [], 0.1)
+            if b"\n" in self._buf:
+                line, self._buf = self._buf.split(b"\n", 1)
+                return line.decode(errors="replace").strip()
+            ready, _, _ = select.select([fd], [], [], 0.1)
             if ready:
-                line = self.proc.stdout.readline()
-                if line:
-                    return line.strip()
+                chunk = os.read(fd, 4096)
+                if chunk:
+                    self._buf += chunk
+                    continue
             if self.proc.poll() is not None:
-                err = self.proc.stderr.read() if self.proc.stderr else ""
-                raise MockServeError(f"khepera mock serve exited with {self.proc.returncode}: {err.strip()}")
+                err = self.proc.stderr.read().decode(errors="replace") if self.proc.stderr else ""
+                last = err.strip().splitlines()[-1] if err.strip() else ""
+                raise MockServeError(f"khepera mock serve exited with {self.proc.returncode}: {last}")
         self.stop()
         raise MockServeError("khepera mock serve did not print its pty path in time")
 
