@@ -1,0 +1,74 @@
+"""Driver round trips: in-process mock://, over a pty, and against the line-rate limit.
+
+Prints one figure a line, as ``name: value unit``. The line-rate limit of a round trip is the time its
+bytes need on the wire at 11 bits per byte (start + 8 data + 2 stop): command + reply, half duplex.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from khepera_cli.mockproc import MockProcess  # noqa: E402
+from khepera_hw import Khepera, SerialSettings, SystemClock  # noqa: E402
+
+
+def round_trips(robot: Khepera, n: int) -> tuple[float, float, int]:
+    """n N round trips; returns (real seconds, robot seconds, bytes on the wire per round trip)."""
+    clock = robot.link.clock
+    reply_bytes = 0
+    t0, v0 = time.perf_counter(), clock.monotonic()
+    for _ in range(n):
+        values = robot.read_proximity()
+    t1, v1 = time.perf_counter(), clock.monotonic()
+    reply_bytes = len(("n," + ",".join(map(str, values))).encode()) + 2  # + CRLF
+    return t1 - t0, v1 - v0, reply_bytes + 2  # + "N\n"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--n", type=int, default=20000, help="round trips in-process")
+    ap.add_argument("--n-pty", type=int, default=2000, help="round trips over the pty")
+    args = ap.parse_args()
+
+    # 1. in-process, no line-rate emulation: real round trips per second
+    with Khepera.open("mock://?seed=1") as robot:
+        robot.read_proximity()
+        real, _, _ = round_trips(robot, args.n)
+    print(f"driver, in-process mock://, N round trips: {args.n / real:.0f} round-trips/s")
+
+    # 2. over a real pty (khepera mock serve), no emulation
+    with MockProcess(["--seed", "1"]) as server, Khepera.open(server.port) as robot:
+        robot.read_proximity()
+        real, _, _ = round_trips(robot, args.n_pty)
+    print(f"driver, pty mock, N round trips: {args.n_pty / real:.0f} round-trips/s")
+
+    # 3. line-rate emulation: achieved rate as a fraction of the limit
+    for baud in (9600, 38400):
+        settings = SerialSettings(baudrate=baud)
+        with Khepera.open("mock://?seed=1&line_rate=1", settings) as robot:
+            robot.read_proximity()
+            n = 2000
+            _, robot_s, nbytes = round_trips(robot, n)
+        limit = baud / (11 * nbytes)
+        achieved = n / robot_s
+        print(f"driver, in-process line rate {baud} baud, N round trips: {achieved:.1f} round-trips/s")
+        print(f"driver, in-process line rate {baud} baud, share of line-rate limit: {achieved / limit * 100:.1f} %")
+    for baud in (9600, 38400):
+        settings = SerialSettings(baudrate=baud)
+        with MockProcess(["--seed", "1", "--line-rate"]) as server, Khepera.open(server.port, settings) as robot:
+            robot.read_proximity()
+            n = 200 if baud == 9600 else 500
+            real, _, nbytes = round_trips(robot, n)
+        limit = baud / (11 * nbytes)
+        achieved = n / real
+        print(f"driver, pty line rate {baud} baud, N round trips: {achieved:.1f} round-trips/s")
+        print(f"driver, pty line rate {baud} baud, share of line-rate limit: {achieved / limit * 100:.1f} %")
+
+
+if __name__ == "__main__":
+    main()

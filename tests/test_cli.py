@@ -1,0 +1,101 @@
+"""The `khepera` command as a user runs it: help, info on both transports, one-line errors."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import pytest
+from typer.testing import CliRunner
+
+from khepera_cli.main import app
+
+runner = CliRunner()
+
+
+def khepera(*args: str, env: dict | None = None, timeout: float = 60) -> subprocess.CompletedProcess:
+    full_env = {k: v for k, v in os.environ.items() if k != "KHEPERA_PORT"}
+    full_env.update(env or {})
+    return subprocess.run(
+        [sys.executable, "-m", "khepera_cli.main", *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=full_env,
+    )
+
+
+@pytest.mark.parametrize("cmd", [[], ["info"], ["mock"], ["mock", "serve"], ["demo"], ["tables"]])
+def test_every_command_has_help(cmd):
+    result = runner.invoke(app, [*cmd, "--help"])
+    assert result.exit_code == 0, result.output
+    assert "Usage" in result.output
+
+
+def test_console_script_help_in_a_subprocess():
+    proc = khepera("--help")
+    assert proc.returncode == 0
+    assert "info" in proc.stdout and "mock" in proc.stdout
+
+
+def test_info_defaults_to_the_builtin_mock_and_says_so():
+    proc = khepera("info")
+    assert proc.returncode == 0, proc.stderr
+    assert "5.02 / 5.01" in proc.stdout
+    assert "turret 1" in proc.stdout
+    assert "built-in mock robot" in proc.stderr
+
+
+def test_info_honours_khepera_port():
+    proc = khepera("info", env={"KHEPERA_PORT": "mock://?seed=2&gripper=0"})
+    assert proc.returncode == 0, proc.stderr
+    assert "not present" in proc.stdout
+    assert "built-in mock robot" not in proc.stderr
+
+
+def test_info_over_a_pty(pty_mock):
+    proc = khepera("info", "--port", pty_mock.port)
+    assert proc.returncode == 0, proc.stderr
+    assert pty_mock.port in proc.stdout
+    assert "proximity" in proc.stdout
+
+
+@pytest.mark.parametrize(
+    "port, words",
+    [
+        ("/dev/ttyNOPE0", ["/dev/ttyNOPE0", "not found"]),
+        ("loop://", ["no Khepera answers", "loop://"]),
+    ],
+)
+def test_info_errors_are_one_line_and_non_zero(port, words):
+    proc = khepera("info", "--port", port, "--timeout", "0.1", "--retries", "0")
+    assert proc.returncode == 1
+    assert "Traceback" not in proc.stderr
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1, proc.stderr
+    for w in words:
+        assert w.lower() in lines[0].lower()
+
+
+def test_info_bad_baud_is_one_line():
+    proc = khepera("info", "--port", "mock://", "--baud", "0")
+    assert proc.returncode == 1
+    assert "Traceback" not in proc.stderr
+    assert "baudrate" in proc.stderr
+
+
+def test_mock_serve_prints_pty_then_supervisor_and_exits_cleanly_on_sigterm():
+    from khepera_cli.mockproc import MockProcess
+
+    server = MockProcess(["--seed", "4", "--no-gripper"]).start()
+    try:
+        assert server.port.startswith("/dev/")
+        assert os.path.exists(server.port)
+        assert server.supervisor_path
+        proc = khepera("info", "--port", server.port)
+        assert proc.returncode == 0, proc.stderr
+        assert "not present" in proc.stdout
+    finally:
+        code = server.stop()
+    assert code == 0
