@@ -241,3 +241,56 @@ def test_port_that_is_not_a_khepera():
 def test_port_that_does_not_exist():
     with pytest.raises(PortNotFoundError, match="/dev/ttyNOPE"):
         Khepera.open("/dev/ttyNOPE")
+
+
+def test_spy_url_over_the_pty_logs_the_traffic(pty_mock, tmp_path):
+    log = tmp_path / "spy.txt"
+    with Khepera.open(f"spy://{pty_mock.port}?file={log}", clock=SystemClock(time_scale=PTY_SCALE)) as r:
+        assert len(r.read_proximity()) == 8
+    text = log.read_text()  # pyserial's hex dump (its file is flushed lazily: check both directions appear)
+    assert " TX " in text and " RX " in text
+
+
+def test_socket_url_to_a_tcp_bridged_robot():
+    """socket://host:port works: a loopback TCP server bridges to an in-process mock robot."""
+    import socket
+    import threading
+
+    import serial
+
+    import mock_robot  # noqa: F401  (registers mock://)
+
+    robot_port = serial.serial_for_url("mock://?seed=9", timeout=0.01)
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(1)
+    stop = threading.Event()
+
+    def bridge():
+        conn, _ = srv.accept()
+        conn.settimeout(0.01)
+        with conn:
+            while not stop.is_set():
+                try:
+                    data = conn.recv(4096)
+                    if not data:
+                        break
+                    robot_port.write(data)
+                except socket.timeout:
+                    pass
+                out = robot_port.read(robot_port.in_waiting or 1)
+                if out:
+                    conn.sendall(out)
+
+    t = threading.Thread(target=bridge, daemon=True)
+    t.start()
+    try:
+        host, port = srv.getsockname()
+        with Khepera.open(f"socket://{host}:{port}", link_config=LinkConfig(reply_timeout=1.0)) as r:
+            assert r.version().bios == "5.02"
+            assert len(r.read_proximity()) == 8
+    finally:
+        stop.set()
+        t.join(5)
+        srv.close()
+        robot_port.close()
