@@ -2,6 +2,9 @@
 
 Prints one figure a line, as ``name: value unit``. The line-rate limit of a round trip is the time its
 bytes need on the wire at 11 bits per byte (start + 8 data + 2 stop): command + reply, half duplex.
+A robot also needs some time to act on each command (the mock: ``processing_time``, 0.5 ms by default,
+UNVERIFIED for a real Khepera); the second share counts it in the limit, so it shows what the driver
+itself loses.
 """
 
 from __future__ import annotations
@@ -14,7 +17,11 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from khepera_cli.mockproc import MockProcess  # noqa: E402
-from khepera_hw import Khepera, SerialSettings, SystemClock  # noqa: E402
+from khepera_hw import Khepera, SerialSettings  # noqa: E402
+from mock_robot.protocol import RobotLink  # noqa: E402  (only to read the mock's processing time)
+import inspect  # noqa: E402
+
+PROCESSING = inspect.signature(RobotLink).parameters["processing_time"].default
 
 
 def round_trips(robot: Khepera, n: int) -> tuple[float, float, int]:
@@ -27,6 +34,16 @@ def round_trips(robot: Khepera, n: int) -> tuple[float, float, int]:
     t1, v1 = time.perf_counter(), clock.monotonic()
     reply_bytes = len(("n," + ",".join(map(str, values))).encode()) + 2  # + CRLF
     return t1 - t0, v1 - v0, reply_bytes + 2  # + "N\n"
+
+
+def report(where: str, baud: int, achieved: float, nbytes: int) -> None:
+    wire = 11 * nbytes / baud
+    print(f"driver, {where} line rate {baud} baud, N round trips: {achieved:.1f} round-trips/s")
+    print(f"driver, {where} line rate {baud} baud, share of line-rate limit: {achieved * wire * 100:.1f} %")
+    print(
+        f"driver, {where} line rate {baud} baud, share of line-rate + robot processing limit: "
+        f"{achieved * (wire + PROCESSING) * 100:.1f} %"
+    )
 
 
 def main() -> None:
@@ -54,20 +71,14 @@ def main() -> None:
             robot.read_proximity()
             n = 2000
             _, robot_s, nbytes = round_trips(robot, n)
-        limit = baud / (11 * nbytes)
-        achieved = n / robot_s
-        print(f"driver, in-process line rate {baud} baud, N round trips: {achieved:.1f} round-trips/s")
-        print(f"driver, in-process line rate {baud} baud, share of line-rate limit: {achieved / limit * 100:.1f} %")
+        report("in-process", baud, n / robot_s, nbytes)
     for baud in (9600, 38400):
         settings = SerialSettings(baudrate=baud)
         with MockProcess(["--seed", "1", "--line-rate"]) as server, Khepera.open(server.port, settings) as robot:
             robot.read_proximity()
             n = 200 if baud == 9600 else 500
             real, _, nbytes = round_trips(robot, n)
-        limit = baud / (11 * nbytes)
-        achieved = n / real
-        print(f"driver, pty line rate {baud} baud, N round trips: {achieved:.1f} round-trips/s")
-        print(f"driver, pty line rate {baud} baud, share of line-rate limit: {achieved / limit * 100:.1f} %")
+        report("pty", baud, n / real, nbytes)
 
 
 if __name__ == "__main__":
