@@ -17,7 +17,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from khepera_cli.mockproc import MockProcess  # noqa: E402
-from khepera_hw import Khepera, SerialSettings  # noqa: E402
+from khepera_hw import Khepera, LinkConfig, SerialSettings  # noqa: E402
 from mock_robot.protocol import RobotLink  # noqa: E402  (only to read the mock's processing time)
 import inspect  # noqa: E402
 
@@ -63,6 +63,15 @@ def main() -> None:
         robot.read_proximity()
         real, _, _ = round_trips(robot, args.n_pty)
     print(f"driver, pty mock, N round trips: {args.n_pty / real:.0f} round-trips/s")
+
+    # 2b. a noisy line: 1% of the robot's bytes corrupted; every reading must still be valid
+    with Khepera.open("mock://?seed=5&corrupt=0.01", link_config=LinkConfig(retries=10)) as robot:
+        bad = 0
+        for _ in range(10_000):
+            v = robot.read_proximity()
+            bad += not (len(v) == 8 and all(0 <= x <= 1023 for x in v))
+        print(f"driver, 1% corrupted bytes, 10,000 N reads, invalid readings returned: {bad} readings")
+        print(f"driver, 1% corrupted bytes, 10,000 N reads, retries: {robot.stats.total_retries} resends")
 
     # 3. line-rate emulation: achieved rate as a fraction of the limit
     for baud in (9600, 38400):

@@ -294,3 +294,12 @@ def test_socket_url_to_a_tcp_bridged_robot():
         t.join(5)
         srv.close()
         robot_port.close()
+
+
+def test_a_port_in_use_is_busy(pty_mock):
+    from khepera_hw import PortBusyError
+
+    clock = SystemClock(time_scale=PTY_SCALE)
+    with Khepera.open(pty_mock.port, clock=clock):
+        with pytest.raises(PortBusyError, match=pty_mock.port):
+            Khepera.open(pty_mock.port, clock=clock)
