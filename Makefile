@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-slow test-all bench clean
+.PHONY: demo test test-slow test-all bench tables clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -26,6 +26,10 @@ test-slow: $(STAMP)
 
 test-all: $(STAMP)
 	$(PY) -m pytest -q -m ''
+
+## make tables: regenerate the embedded default tables from the built-in mock robot (through the real routines)
+tables: $(STAMP)
+	$(PY) -m calibration.make_default_tables
 
 ## make bench: every benchmark script, one figure a line
 bench: $(STAMP)

@@ -20,12 +20,11 @@ app.command("info")(info_cmd.info)
 app.command("demo")(demo_cmd.demo)
 app.add_typer(mock_cmd.app, name="mock")
 
-try:  # the tables commands (calibration package)
-    from khepera_cli import tables_cmd
+from khepera_cli import calibrate_cmd, tables_cmd
 
-    app.add_typer(tables_cmd.app, name="tables", help="Inspect, plot, import and export calibration tables.")
-except ImportError:  # pragma: no cover - only while the package is being assembled
-    pass
+tables_cmd.app.add_typer(calibrate_cmd.compare_app)
+app.add_typer(tables_cmd.app, name="tables", help="Inspect, plot, compare, import and export calibration tables.")
+app.add_typer(calibrate_cmd.app, name="calibrate", help="Measure IR sweeps and the motor grid on a robot.")
 
 
 def main() -> None:
