@@ -1,0 +1,137 @@
+"""``khepera simulate GENOME``: run a perceptron controller in the table simulator, print its events.
+
+Thin: loads the tables, the world and the genome, runs :meth:`simulator.Simulator.run` (one robot, step
+by step, the same run as the fused ``evaluate``), renders the event table with rich and, with ``--plot``,
+draws the trajectory (:func:`simulator.plot.plot_trace`). Every fault is one line on stderr, exit code 1.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Annotated, Optional
+
+import numpy as np
+import typer
+from rich.table import Table as RichTable
+
+from khepera_cli.common import cli_errors, console, err_console, fail
+
+__all__ = ["simulate", "load_genome", "real_samples_dir"]
+
+GenomeArg = Annotated[str, typer.Argument(
+    help="'random' (uniform in [-5, 5] from --seed), 'fixed' (simulator.FIXED_WEIGHTS), or a JSON file "
+         "with a \"weights\" list of 24 numbers (20 weights, output-major, then 4 biases).", show_default=False)]
+TablesOption = Annotated[Optional[Path], typer.Option(
+    "--tables", help="Folder of wall.csv/target.csv/motor.csv tables, or of Evorobot .sam files "
+                     "(wall.sam, target.sam or small.sam, motor.sam). Default: the embedded default tables.",
+    show_default=False)]
+WorldOption = Annotated[Optional[Path], typer.Option(
+    "--world", help="World file (JSON, docs/simulator.md). Default: the paper's (simulator/worlds/paper.json).",
+    show_default=False)]
+PlotOption = Annotated[Optional[Path], typer.Option(
+    "--plot", help="Draw the trajectory with pick-ups and releases marked into this PNG.", show_default=False)]
+
+SAMPLES_ENV = "KHEPERA_SAMPLES_DIR"
+
+
+def real_samples_dir() -> Optional[Path]:
+    """The real Evorobot .sam tables, if present: $KHEPERA_SAMPLES_DIR, else ../shared/... beside the checkout."""
+    candidates = []
+    if os.environ.get(SAMPLES_ENV):
+        candidates.append(Path(os.environ[SAMPLES_ENV]))
+    candidates.append(Path(__file__).resolve().parents[2] / "shared" / "data" / "evorobot-samples" / "salsa-farsa2")
+    for folder in candidates:
+        if (folder / "wall.sam").is_file() and (folder / "motor.sam").is_file():
+            return folder
+    return None
+
+
+def _load_tables(tables: Optional[Path]):
+    from calibration.errors import TableError
+    from simulator import load_sam_tables, load_tables
+
+    if tables is not None:
+        return load_tables(tables)
+    try:
+        return load_tables(None)
+    except TableError as exc:
+        fallback = real_samples_dir()
+        if fallback is None:
+            raise fail(f"no embedded default tables yet ({exc}); pass --tables DIR (a folder of wall/target/motor "
+                       ".csv tables or of Evorobot .sam files)") from None
+        err_console.print(f"[dim]embedded default tables not generated yet; using the real Evorobot .sam tables in "
+                          f"{fallback}[/dim]", highlight=False, soft_wrap=True)
+        return load_sam_tables(fallback)
+
+
+def load_genome(genome: str, seed: int) -> tuple[np.ndarray, str]:
+    """The 24 weights named by GENOME and a one-line description of them."""
+    from simulator import FIXED_WEIGHTS, SimulatorError, random_weights
+    from simulator.controller import check_weights
+
+    if genome == "random":
+        return random_weights(1, seed)[0], f"random weights, uniform in [-5, 5], seed {seed}"
+    if genome == "fixed":
+        return np.array(FIXED_WEIGHTS), "the fixed genome simulator.FIXED_WEIGHTS"
+    path = Path(genome)
+    if not path.is_file():
+        raise SimulatorError(f"{genome}: not 'random', 'fixed' or an existing genome file")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise SimulatorError(f"{path}: not a JSON genome file ({exc})") from None
+    if not isinstance(data, dict) or "weights" not in data:
+        raise SimulatorError(f"{path}: a genome file is a JSON object with a \"weights\" list of 24 numbers")
+    values = data["weights"]
+    if not isinstance(values, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                               for v in values):
+        raise SimulatorError(f"{path}: \"weights\" must be a list of numbers")
+    try:
+        return check_weights(values), f"weights from {path}"
+    except SimulatorError as exc:
+        raise SimulatorError(f"{path}: {exc}") from None
+
+
+def simulate(
+    genome: GenomeArg,
+    tables: TablesOption = None,
+    world: WorldOption = None,
+    epochs: Annotated[int, typer.Option("--epochs", min=1, help="Epochs (the paper: 5).")] = 5,
+    steps: Annotated[int, typer.Option("--steps", min=1,
+                                       help="Control steps of 100 ms per epoch (the paper: 500).")] = 500,
+    seed: Annotated[int, typer.Option("--seed", min=0, help="Seed of the run (starting positions and noise).")] = 0,
+    plot: PlotOption = None,
+) -> None:
+    """Run a perceptron controller in the simulator: event counts per epoch, optionally the trajectory."""
+    with cli_errors():
+        from simulator import EVENT_KINDS, Simulator, World, load_world
+
+        sim_tables = _load_tables(tables)
+        the_world = load_world(world) if world is not None else World.paper()
+        weights, described = load_genome(genome, seed)
+        sim = Simulator(sim_tables, the_world, n_robots=1)
+        trace = sim.run(weights, epochs=epochs, steps=steps, seed=seed)
+        res = trace.result
+        console.print(f"tables: {sim_tables.source or 'given tables'}", highlight=False, soft_wrap=True)
+        console.print(f"world: {the_world.name} ({world or 'simulator/worlds/paper.json'}); genome: {described}; "
+                      f"{epochs} epochs x {steps} steps, seed {seed}", highlight=False, soft_wrap=True)
+        table = RichTable(title="events per epoch")
+        table.add_column("event")
+        for e in range(epochs):
+            table.add_column(f"{e + 1}", justify="right")
+        table.add_column("total", justify="right", style="bold")
+        for j, kind in enumerate(EVENT_KINDS):
+            row = [str(int(v)) for v in res.events[0, :, j]]
+            table.add_row(kind, *row, str(int(res.events[0, :, j].sum())))
+        table.add_section()
+        for name, values in res.terms.items():
+            fmt = "{:.1f}" if name == "proximity_sum" else "{:.0f}"
+            table.add_row(name, *[fmt.format(v) for v in values[0]], fmt.format(values[0].sum()))
+        console.print(table)
+        if plot is not None:
+            from simulator.plot import plot_trace
+
+            plot_trace(trace, plot, title=f"{described} - seed {seed}")
+            console.print(f"trajectory written to {plot}", highlight=False, soft_wrap=True)

@@ -1,0 +1,491 @@
+"""The simulator's Python API: a batch of robots stepped together, and the fused evaluation of genomes.
+
+>>> sim = Simulator(load_tables("tables/"), n_robots=100)
+>>> obs = sim.reset(seed=1)                        # (100, 9): 8 IR in 0..1 and the barrier
+>>> result = sim.step(actions)                     # actions (100, 4): left state, right state, pick-up, release
+>>> res = sim.evaluate(weights, epochs=5, steps=500, seed=7)   # weights (n, 24); perceptron in the kernel
+
+Each robot lives alone in its own copy of the arena. Robot i's random stream in an epoch is derived from
+(seed, stream id, epoch), stream id i by default, so results do not depend on the batch size or the
+number of threads. ``evaluate`` is exactly a reset per epoch followed by ``steps`` steps of the
+controller through :meth:`Simulator.step` (a test checks it); it only runs faster.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple, Optional, Sequence
+
+import numpy as np
+
+from simulator import kernel
+from simulator.controller import check_weights, decode, forward
+from simulator.errors import SimulatorError
+from simulator.events import EVENT_KINDS, N_EVENTS
+from simulator.layout import (
+    ACC_TERMS, I_BEARING, I_BLOCKED, I_BUSY, I_FRONT, I_GAP, I_GRASPABLE, I_HOLD, I_NEAR, I_PROXIMITY,
+    N_ACC, N_INFO, N_OBS, N_PARAMS, N_STATE,
+    P_ABIN, P_BO_MM, P_BO_N, P_DBIN, P_FRONT, P_H, P_HEAD, P_MN_AMP, P_MN_KIND, P_NEAR, P_OPEN, P_PALM,
+    P_PU_CLOSE, P_PU_LOWER, P_PU_RAISE, P_R, P_RE_LOWER, P_RE_OPEN, P_RE_RAISE, P_SN_AMP, P_SN_KIND,
+    P_SPAWN_ROBOT, P_SPAWN_WALL, P_START_CLR, P_THICK, P_THRESH, P_TIP, P_TOL, P_TR, P_W, P_WGM,
+    S_C, S_CONTACT, S_H, S_HOLD, S_OUTSIDE, S_PROC, S_PSTEP, S_S, S_SPAWNS, S_STEP, S_TX, S_TY, S_X, S_Y,
+)
+from simulator.tables import SimTables
+from simulator.world import MOTOR_NOISE_KINDS, SENSOR_NOISE_KINDS, World
+
+__all__ = ["Simulator", "StepResult", "EvaluationResult", "Trace", "world_params", "INFO_FIELDS"]
+
+INFO_FIELDS: tuple[str, ...] = ("target_gap_mm", "target_bearing_deg", "near", "front", "graspable",
+                                "proximity", "blocked", "busy", "holding")
+"""Keys of :attr:`StepResult.info`, one (n,) array each (docs/simulator.md, "Events and the quantities a
+fitness needs")."""
+_INFO_COLUMNS = (I_GAP, I_BEARING, I_NEAR, I_FRONT, I_GRASPABLE, I_PROXIMITY, I_BLOCKED, I_BUSY, I_HOLD)
+_FLAG_FIELDS = {"near", "front", "graspable", "blocked", "busy", "holding"}
+_U64 = 2 ** 64
+PARALLEL_STEP_MIN = 2048
+"""Batches of at least this many robots are reset and stepped on all threads; smaller ones on one (a parallel
+launch costs tens of microseconds, more on a busy machine - more than stepping a thousand robots)."""
+_NO_WEIGHTS = np.zeros((1, 24))
+_NO_ACTIONS = np.zeros((1, 4), dtype=np.int64)
+
+
+def world_params(world: World) -> np.ndarray:
+    """The kernel's parameter vector of a world (layout ``simulator.layout.P_*``)."""
+    p = np.zeros(N_PARAMS)
+    g = world.gripper
+    p[P_W], p[P_H] = world.arena.width_mm, world.arena.height_mm
+    p[P_R], p[P_TR] = world.robot_radius_mm, world.target_radius_mm
+    p[P_HEAD], p[P_PALM], p[P_TIP] = g.head_distance_mm, g.palm_x_mm, g.tip_x_mm
+    p[P_THICK], p[P_OPEN], p[P_TOL], p[P_WGM] = (g.finger_thickness_mm, g.finger_opening_mm,
+                                                 g.grasp_tolerance_mm, g.wall_grasp_margin_mm)
+    pu, re = world.pickup, world.release
+    p[P_BO_MM], p[P_BO_N] = pu.backoff_mm, pu.backoff_steps
+    p[P_PU_LOWER], p[P_PU_CLOSE], p[P_PU_RAISE] = pu.lower_steps, pu.close_steps, pu.raise_steps
+    p[P_RE_LOWER], p[P_RE_OPEN], p[P_RE_RAISE] = re.lower_steps, re.open_steps, re.raise_steps
+    s, m = world.sensors, world.motors
+    p[P_SN_KIND] = SENSOR_NOISE_KINDS.index(s.noise.kind)
+    p[P_SN_AMP] = s.noise.amplitude
+    p[P_DBIN] = 0 if s.distance_binning == "nearest" else 1
+    p[P_ABIN] = 0 if s.angle_binning == "nearest" else 1
+    p[P_MN_KIND] = MOTOR_NOISE_KINDS.index(m.noise.kind)
+    p[P_MN_AMP] = m.noise.amplitude
+    p[P_THRESH] = world.controller.threshold
+    p[P_NEAR], p[P_FRONT] = world.fitness_terms.near_mm, world.fitness_terms.front_deg
+    p[P_START_CLR] = world.robot.start_wall_clearance_mm
+    p[P_SPAWN_WALL] = world.target.spawn_wall_clearance_mm
+    p[P_SPAWN_ROBOT] = world.target.spawn_robot_clearance_mm
+    return p
+
+
+def _seed(seed: Any, what: str = "seed") -> np.uint64:
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
+        raise SimulatorError(f"{what} must be an integer, got {seed!r}")
+    if not 0 <= int(seed) < _U64:
+        raise SimulatorError(f"{what} must lie in 0..2**64-1, got {seed}")
+    return np.uint64(int(seed))
+
+
+def _stream_ids(stream_ids: Optional[Sequence[int]], n: int) -> np.ndarray:
+    if stream_ids is None:
+        return np.arange(n, dtype=np.uint64)
+    try:
+        ids = np.asarray(stream_ids)
+    except (TypeError, ValueError):
+        raise SimulatorError("stream_ids must be a sequence of integers") from None
+    if ids.shape != (n,) or ids.dtype.kind not in "iu":
+        raise SimulatorError(f"stream_ids must be {n} integers (one per robot), got shape {ids.shape} "
+                             f"dtype {ids.dtype}")
+    if ids.dtype.kind == "i" and (ids < 0).any():
+        raise SimulatorError("stream_ids must be >= 0")
+    return ids.astype(np.uint64)
+
+
+class StepResult(NamedTuple):
+    """What :meth:`Simulator.step` returns (copies; the simulator keeps its own arrays)."""
+
+    observation: np.ndarray
+    """(n, 9): IR sensors s0..s7 normalised to 0..1 (raw / 1023) with noise, then the barrier (0 or 1)."""
+    events: np.ndarray
+    """(n, 8) int: this step's event counts, columns in the order of :data:`simulator.events.EVENT_KINDS`."""
+    info: dict[str, np.ndarray]
+    """Per-step quantities, keys :data:`INFO_FIELDS`, each (n,)."""
+
+
+@dataclass
+class EvaluationResult:
+    """Per robot and epoch: the event counts and the quantities a fitness function weighs.
+
+    Attributes:
+        events: (n, epochs, 8) int64, columns as :data:`simulator.events.EVENT_KINDS`.
+        terms: name -> (n, epochs) float64, names :data:`simulator.layout.ACC_TERMS`:
+            ``near_steps`` (target on the floor within near_mm), ``front_steps`` (near and within front_deg
+            of the heading), ``graspable_steps`` (a pick-up now would grip it), ``holding_steps``,
+            ``proximity_sum`` (sum of max(0, 1 - gap/near_mm)), ``blocked_steps`` (moves refused by a
+            wall), ``busy_steps`` (steps run by a procedure).
+    """
+
+    events: np.ndarray
+    terms: dict[str, np.ndarray]
+    epochs: int
+    steps: int
+    seed: int
+
+    @property
+    def n_robots(self) -> int:
+        return int(self.events.shape[0])
+
+    def event(self, kind: str) -> np.ndarray:
+        """(n, epochs) counts of one event kind."""
+        if kind not in EVENT_KINDS:
+            raise SimulatorError(f"unknown event kind {kind!r} (known: {', '.join(EVENT_KINDS)})")
+        return self.events[:, :, EVENT_KINDS.index(kind)]
+
+    def totals(self) -> dict[str, np.ndarray]:
+        """Every event kind and term summed over the epochs: name -> (n,)."""
+        out = {k: self.events[:, :, j].sum(axis=1) for j, k in enumerate(EVENT_KINDS)}
+        out.update({k: v.sum(axis=1) for k, v in self.terms.items()})
+        return out
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, EvaluationResult):
+            return NotImplemented
+        return (np.array_equal(self.events, other.events) and self.terms.keys() == other.terms.keys()
+                and all(np.array_equal(self.terms[k], other.terms[k]) for k in self.terms))
+
+    @classmethod
+    def _from_acc(cls, acc: np.ndarray, n: int, epochs: int, steps: int, seed: int) -> "EvaluationResult":
+        acc = acc.reshape(n, epochs, N_ACC)
+        events = np.rint(acc[:, :, :N_EVENTS]).astype(np.int64)
+        terms = {name: acc[:, :, N_EVENTS + k].copy() for k, name in enumerate(ACC_TERMS)}
+        return cls(events=events, terms=terms, epochs=epochs, steps=steps, seed=seed)
+
+
+@dataclass
+class Trace:
+    """One robot's run, step by step (from :meth:`Simulator.run`): for plots and checks.
+
+    Arrays have one row per step: ``x``, ``y``, ``heading_deg`` (after the step), ``target_x``,
+    ``target_y``, ``holding``, ``epoch`` and ``events`` (steps, 8). ``start`` (epochs, 3) is each epoch's
+    starting pose. ``result`` is the same run as an :class:`EvaluationResult` (one robot).
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    heading_deg: np.ndarray
+    target_x: np.ndarray
+    target_y: np.ndarray
+    holding: np.ndarray
+    epoch: np.ndarray
+    events: np.ndarray
+    start: np.ndarray
+    result: EvaluationResult
+    world: World = field(repr=False)
+
+    def where(self, kind: str) -> np.ndarray:
+        """(k, 3) rows (x, y, epoch) of the robot at the steps where ``kind`` happened (once per event)."""
+        if kind not in EVENT_KINDS:
+            raise SimulatorError(f"unknown event kind {kind!r} (known: {', '.join(EVENT_KINDS)})")
+        counts = self.events[:, EVENT_KINDS.index(kind)].astype(int)
+        idx = np.repeat(np.arange(counts.size), counts)
+        return np.column_stack([self.x[idx], self.y[idx], self.epoch[idx]])
+
+
+class Simulator:
+    """A batch of ``n_robots`` robots, each alone in its own arena, stepped together.
+
+    Args:
+        tables: the calibration tables (:class:`~simulator.tables.SimTables`).
+        world: the world (default: :meth:`World.paper`).
+        n_robots: batch size of :meth:`reset` / :meth:`step` (:meth:`evaluate` takes any number).
+        stream_ids: the random-stream id of each robot (default 0..n-1).
+    """
+
+    def __init__(self, tables: SimTables, world: Optional[World] = None, n_robots: int = 1,
+                 stream_ids: Optional[Sequence[int]] = None) -> None:
+        if not isinstance(tables, SimTables):
+            raise SimulatorError(f"tables must be SimTables (simulator.load_tables), got {type(tables).__name__}")
+        if world is None:
+            world = World.paper()
+        if not isinstance(world, World):
+            raise SimulatorError(f"world must be a World (simulator.World / load_world), got {type(world).__name__}")
+        if isinstance(n_robots, bool) or not isinstance(n_robots, (int, np.integer)) or n_robots < 1:
+            raise SimulatorError(f"n_robots must be a positive integer, got {n_robots!r}")
+        self.tables = tables
+        self.world = world
+        self.n_robots = int(n_robots)
+        self.stream_ids = _stream_ids(stream_ids, self.n_robots)
+        self._P = world_params(world)
+        self._arrays = tables.kernel_arrays(world.sensors.distance_binning)
+        n = self.n_robots
+        self._st = np.zeros((n, N_STATE))
+        self._rng = np.zeros(n, dtype=np.uint64)
+        self._obs = np.zeros((n, N_OBS))
+        self._ev = np.zeros((n, N_EVENTS))
+        self._info = np.zeros((n, N_INFO))
+        self._acc = np.zeros((n, N_ACC))
+        self._y = np.zeros((n, 4))
+        self._action_top = np.array([tables.n_left, tables.n_right, 2, 2], dtype=np.int64)
+        self._seed: Optional[np.uint64] = None
+        self._epoch = -1
+
+    # -- batch stepping -------------------------------------------------------------------------------
+
+    @property
+    def seed(self) -> Optional[int]:
+        """The seed of the current run (None before the first reset)."""
+        return None if self._seed is None else int(self._seed)
+
+    @property
+    def epoch(self) -> int:
+        """The current epoch (0 after ``reset(seed=...)``, +1 at each further ``reset()``)."""
+        return self._epoch
+
+    def reset(self, *, seed: Optional[int] = None, epoch: Optional[int] = None) -> np.ndarray:
+        """Start an epoch: random poses and targets; returns the observation (n, 9).
+
+        ``reset(seed=S)`` starts run S at epoch 0 (or at ``epoch``); ``reset()`` goes on to the next epoch
+        of the same run. The first reset needs a seed.
+        """
+        if seed is not None:
+            self._seed = _seed(seed)
+            self._epoch = -1
+        elif self._seed is None:
+            raise SimulatorError("the first reset() needs a seed: reset(seed=N)")
+        if epoch is not None:
+            if isinstance(epoch, bool) or not isinstance(epoch, (int, np.integer)) or epoch < 0:
+                raise SimulatorError(f"epoch must be a non-negative integer, got {epoch!r}")
+            self._epoch = int(epoch)
+        else:
+            self._epoch += 1
+        self._run(kernel.MODE_RESET, self._epoch)
+        self._ev[:] = 0
+        self._info[:] = 0
+        return self._obs.copy()
+
+    def step(self, actions: Any) -> StepResult:
+        """One 100 ms step of every robot.
+
+        ``actions``: (n, 4) integers per robot: left motor state (0..n_left-1), right motor state
+        (0..n_right-1), pick-up trigger (0/1), release trigger (0/1). Robots running a procedure ignore
+        theirs. A single robot may pass a flat sequence of 4.
+        """
+        if self._epoch < 0:
+            raise SimulatorError("step() before reset(seed=...)")
+        self._run(kernel.MODE_STEP, self._epoch, actions=self._check_actions(actions))
+        return StepResult(self._obs.copy(), np.rint(self._ev).astype(np.int64), self.info())
+
+    def _run(self, mode: int, epoch: int, actions: Optional[np.ndarray] = None) -> None:
+        run = kernel.run_batch if self.n_robots >= PARALLEL_STEP_MIN else kernel.run_serial
+        run(mode, self._seed, self.stream_ids, epoch, 1, 1, _NO_WEIGHTS,
+                         _NO_ACTIONS if actions is None else actions, self._P, *self._arrays, self._st, self._rng,
+                         self._obs, self._ev, self._info, self._y, self._acc)
+
+    def _check_actions(self, actions: Any) -> np.ndarray:
+        n = self.n_robots
+        if isinstance(actions, np.ndarray) and actions.dtype == np.int64 and actions.shape == (n, 4):
+            act = np.ascontiguousarray(actions)
+        else:
+            try:
+                arr = np.asarray(actions)
+            except (TypeError, ValueError):
+                raise SimulatorError("actions must be an (n, 4) array of integers") from None
+            if arr.ndim == 1 and n == 1:
+                arr = arr[None, :]
+            if arr.shape != (n, 4):
+                raise SimulatorError(f"actions must have shape ({n}, 4) (left state, right state, pick-up, "
+                                     f"release), got {arr.shape}")
+            if arr.dtype.kind == "b":
+                arr = arr.astype(np.int64)
+            if arr.dtype.kind == "f":
+                if not np.all(np.isfinite(arr)) or not np.all(arr == np.round(arr)):
+                    raise SimulatorError("actions must be whole numbers (motor state indices and 0/1 triggers)")
+            elif arr.dtype.kind not in "iu":
+                raise SimulatorError(f"actions must be integers, got dtype {arr.dtype}")
+            act = np.ascontiguousarray(arr, dtype=np.int64)
+        if ((act < 0) | (act >= self._action_top)).any():
+            for col, name in enumerate(("left motor state", "right motor state", "pick-up trigger",
+                                        "release trigger")):
+                top = int(self._action_top[col])
+                bad = (act[:, col] < 0) | (act[:, col] >= top)
+                if bad.any():
+                    k = int(np.argmax(bad))
+                    raise SimulatorError(f"actions[{k}]: {name} {act[k, col]} out of range 0..{top - 1}")
+        return act
+
+    @property
+    def observation(self) -> np.ndarray:
+        """The current observation (n, 9) (a copy)."""
+        return self._obs.copy()
+
+    def info(self) -> dict[str, np.ndarray]:
+        """The last step's per-step quantities (keys :data:`INFO_FIELDS`)."""
+        out = {}
+        for name, col in zip(INFO_FIELDS, _INFO_COLUMNS):
+            v = self._info[:, col].copy()
+            out[name] = v.astype(bool) if name in _FLAG_FIELDS else v
+        return out
+
+    def epoch_totals(self) -> EvaluationResult:
+        """The current epoch's accumulators so far, as a one-epoch :class:`EvaluationResult`."""
+        steps = int(self._st[0, S_STEP]) if self.n_robots else 0
+        return EvaluationResult._from_acc(self._acc.copy(), self.n_robots, 1, steps, self.seed or 0)
+
+    def state(self, i: int = 0) -> dict[str, Any]:
+        """Robot i's true state: pose, target, gripper, procedure, counters."""
+        i = self._index(i)
+        s = self._st[i]
+        proc = ("none", "pickup", "release")[int(s[S_PROC])]
+        return {
+            "x": float(s[S_X]), "y": float(s[S_Y]), "heading_deg": math.degrees(float(s[S_H])),
+            "target_x": float(s[S_TX]), "target_y": float(s[S_TY]),
+            "target_state": "gripped" if s[S_HOLD] else "floor", "holding": bool(s[S_HOLD]),
+            "procedure": proc, "procedure_step": int(s[S_PSTEP]), "in_wall_contact": bool(s[S_CONTACT]),
+            "targets_outside": int(s[S_OUTSIDE]), "targets_placed": int(s[S_SPAWNS]), "step": int(s[S_STEP]),
+        }
+
+    # -- placing (for tests and tools) ----------------------------------------------------------------
+
+    def _index(self, i: int) -> int:
+        if isinstance(i, bool) or not isinstance(i, (int, np.integer)) or not 0 <= i < self.n_robots:
+            raise SimulatorError(f"robot index must be 0..{self.n_robots - 1}, got {i!r}")
+        return int(i)
+
+    def _resense(self, i: int) -> None:
+        kernel.robot(i, kernel.MODE_SENSE, np.uint64(0), self.stream_ids, 0, 1, 0, _NO_WEIGHTS, _NO_ACTIONS, self._P,
+                     *self._arrays, self._st, self._rng, self._obs, self._ev, self._info, self._y, self._acc)
+
+    def place_robot(self, i: int, x: float, y: float, heading_deg: float) -> np.ndarray:
+        """Put robot i at (x, y) mm with a heading (deg CCW from +x); returns its new observation (9,)."""
+        i = self._index(i)
+        if self._epoch < 0:
+            raise SimulatorError("place_robot() before reset(seed=...)")
+        x, y, h = _finite(x, "x"), _finite(y, "y"), _finite(heading_deg, "heading_deg")
+        w, r = self.world, self.world.robot_radius_mm
+        if not (r <= x <= w.arena.width_mm - r and r <= y <= w.arena.height_mm - r):
+            raise SimulatorError(f"place_robot: the body (radius {r:g} mm) at ({x:g}, {y:g}) would overlap a wall "
+                                 f"of the {w.arena.width_mm:g} x {w.arena.height_mm:g} mm arena")
+        self._st[i, S_X], self._st[i, S_Y] = x, y
+        self._st[i, S_H] = math.radians(h) % (2 * math.pi)
+        self._st[i, S_C], self._st[i, S_S] = math.cos(self._st[i, S_H]), math.sin(self._st[i, S_H])
+        self._st[i, S_CONTACT] = 0.0
+        self._follow_head(i)
+        self._resense(i)
+        return self._obs[i].copy()
+
+    def place_target(self, i: int, x: float, y: float) -> np.ndarray:
+        """Put robot i's target on the floor at (x, y) mm (releasing it if held); returns the observation."""
+        i = self._index(i)
+        if self._epoch < 0:
+            raise SimulatorError("place_target() before reset(seed=...)")
+        x, y = _finite(x, "x"), _finite(y, "y")
+        w, r = self.world, self.world.target_radius_mm
+        if not (r <= x <= w.arena.width_mm - r and r <= y <= w.arena.height_mm - r):
+            raise SimulatorError(f"place_target: the target (radius {r:g} mm) at ({x:g}, {y:g}) would overlap a wall")
+        d = math.hypot(x - self._st[i, S_X], y - self._st[i, S_Y])
+        if d < self.world.robot_radius_mm + r:
+            raise SimulatorError(f"place_target: the target at ({x:g}, {y:g}) would overlap the robot body")
+        self._st[i, S_TX], self._st[i, S_TY], self._st[i, S_HOLD] = x, y, 0.0
+        self._resense(i)
+        return self._obs[i].copy()
+
+    def set_holding(self, i: int, holding: bool = True) -> np.ndarray:
+        """Make robot i hold its target (it moves to the gripper head) or not; returns the observation."""
+        i = self._index(i)
+        if self._epoch < 0:
+            raise SimulatorError("set_holding() before reset(seed=...)")
+        self._st[i, S_HOLD] = 1.0 if holding else 0.0
+        self._follow_head(i)
+        self._resense(i)
+        return self._obs[i].copy()
+
+    def _follow_head(self, i: int) -> None:
+        if self._st[i, S_HOLD]:
+            h = self._st[i, S_H]
+            head = self.world.gripper.head_distance_mm
+            self._st[i, S_TX] = self._st[i, S_X] + head * math.cos(h)
+            self._st[i, S_TY] = self._st[i, S_Y] + head * math.sin(h)
+
+    # -- the fused path -------------------------------------------------------------------------------
+
+    def evaluate(self, weights: Any, epochs: int = 5, steps: int = 500, seed: int = 0, *,
+                 stream_ids: Optional[Sequence[int]] = None) -> EvaluationResult:
+        """Run the perceptron with each row of ``weights`` (n, 24) for ``epochs`` x ``steps`` steps.
+
+        Equivalent to, for each epoch e: ``reset(seed=seed, epoch=e)`` then ``steps`` steps driven by
+        :func:`simulator.controller.forward` / :func:`~simulator.controller.decode`. The robots' stream ids
+        are ``stream_ids`` (default 0..n-1): give two genomes the same id and they meet the same starting
+        positions. Does not touch the batch state of :meth:`reset` / :meth:`step`.
+        """
+        w = check_weights(weights, batch=True)
+        epochs = _count(epochs, "epochs")
+        steps = _count(steps, "steps")
+        s = _seed(seed)
+        ids = _stream_ids(stream_ids, w.shape[0])
+        n = w.shape[0]
+        out = np.zeros((n * epochs, N_ACC))
+        scratch = (np.zeros((n, N_STATE)), np.zeros(n, dtype=np.uint64), np.zeros((n, N_OBS)),
+                   np.zeros((n, N_EVENTS)), np.zeros((n, N_INFO)), np.zeros((n, 4)))
+        run = kernel.run_batch if n > 1 else kernel.run_serial
+        run(kernel.MODE_RUN, s, ids, 0, epochs, steps, w, _NO_ACTIONS, self._P, *self._arrays, *scratch, out)
+        return EvaluationResult._from_acc(out, w.shape[0], epochs, steps, int(s))
+
+    def run(self, weights: Any, epochs: int = 5, steps: int = 500, seed: int = 0, *, stream_id: int = 0) -> Trace:
+        """Run one genome step by step through :meth:`step` (robot 0), recording the trajectory.
+
+        The same run as ``evaluate(weights[None], epochs, steps, seed, stream_ids=[stream_id])``. Needs a
+        simulator with ``n_robots=1``; it uses (and leaves behind) that robot's batch state.
+        """
+        if self.n_robots != 1:
+            raise SimulatorError(f"run() drives one robot; this simulator has n_robots={self.n_robots}")
+        w = check_weights(weights)
+        epochs = _count(epochs, "epochs")
+        steps = _count(steps, "steps")
+        saved = self.stream_ids
+        self.stream_ids = _stream_ids([stream_id], 1)
+        total = epochs * steps
+        rec = {k: np.zeros(total) for k in ("x", "y", "heading_deg", "target_x", "target_y", "holding", "epoch")}
+        events = np.zeros((total, N_EVENTS), dtype=np.int64)
+        accs = np.zeros((epochs, N_ACC))
+        start = np.zeros((epochs, 3))
+        y = np.zeros(4)
+        nl, nr, thr = self.tables.n_left, self.tables.n_right, self.world.controller.threshold
+        try:
+            for e in range(epochs):
+                obs = self.reset(seed=int(_seed(seed)), epoch=e)[0]
+                start[e] = self._st[0, S_X], self._st[0, S_Y], math.degrees(self._st[0, S_H])
+                for t in range(steps):
+                    act = np.zeros((1, 4), dtype=np.int64)
+                    if self._st[0, S_PROC] == 0:
+                        forward(w, obs, y)
+                        li, ri, pick, rel = decode(y, nl, nr, thr)
+                        act[0] = li, ri, int(pick), int(rel)
+                    res = self.step(act)
+                    obs = res.observation[0]
+                    k = e * steps + t
+                    s = self._st[0]
+                    rec["x"][k], rec["y"][k], rec["heading_deg"][k] = s[S_X], s[S_Y], math.degrees(s[S_H])
+                    rec["target_x"][k], rec["target_y"][k], rec["holding"][k] = s[S_TX], s[S_TY], s[S_HOLD]
+                    rec["epoch"][k] = e
+                    events[k] = res.events[0]
+                accs[e] = self._acc[0]
+        finally:
+            self.stream_ids = saved
+        result = EvaluationResult._from_acc(accs, 1, epochs, steps, int(_seed(seed)))
+        return Trace(**rec, events=events, start=start, result=result, world=self.world)
+
+
+def _count(value: Any, what: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise SimulatorError(f"{what} must be a positive integer, got {value!r}")
+    return int(value)
+
+
+def _finite(value: Any, what: str) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise SimulatorError(f"{what} must be a number, got {value!r}") from None
+    if not math.isfinite(v):
+        raise SimulatorError(f"{what} must be finite, got {value!r}")
+    return v

@@ -1,0 +1,1 @@
+"""World files shipped with the simulator (package data): ``paper.json`` is the paper's world."""
