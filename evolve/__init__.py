@@ -1,0 +1,55 @@
+"""Evolution of the paper's controller (project issue 5): genome, GA, fitness, runs, reports.
+
+Quick start::
+
+    from evolve import GAConfig, FitnessWeights, RunSpec, Run, make_evaluator, resolve_tables, resolve_world
+    spec = RunSpec(seed=0, replicates=2, ga=GAConfig(generations=50), fitness=FitnessWeights(),
+                   tables=resolve_tables("tables/"), world=resolve_world())
+    run = Run.create("runs/try", spec)
+    with make_evaluator(spec.tables.tables, spec.world.json, spec.ga.epochs, spec.ga.steps, workers=2) as ev:
+        best = run.execute(ev)                  # the best Genome of each replicate's last generation
+
+    from evolve import load_genome
+    genome = load_genome("runs/try/rep00/best.json")   # genome.weights -> simulator.Simulator.evaluate
+
+See docs/evolution.md for the GA, the fitness, the files and every choice.
+"""
+
+from evolve.config import FitnessWeights, GAConfig
+from evolve.errors import CheckpointError, ConfigError, EvolveError, GenomeError
+from evolve.evaluator import make_evaluator
+from evolve.fitness import COMPONENTS, PENALTIES, Fitness, score
+from evolve.genome import Genome, decode_genes, encode_weights, load_genome
+from evolve.run import GenerationReport, Run, RunSpec, read_stats
+from evolve.sources import resolve_tables, resolve_world
+
+try:
+    from importlib.metadata import PackageNotFoundError, version as _version
+
+    __version__ = _version("khepera-hil")
+except PackageNotFoundError:  # pragma: no cover - running from a bare source tree
+    __version__ = "0+unknown"
+
+__all__ = [
+    "COMPONENTS",
+    "PENALTIES",
+    "CheckpointError",
+    "ConfigError",
+    "EvolveError",
+    "Fitness",
+    "FitnessWeights",
+    "GAConfig",
+    "GenerationReport",
+    "Genome",
+    "GenomeError",
+    "Run",
+    "RunSpec",
+    "decode_genes",
+    "encode_weights",
+    "load_genome",
+    "make_evaluator",
+    "read_stats",
+    "resolve_tables",
+    "resolve_world",
+    "score",
+]

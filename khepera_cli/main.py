@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import typer
 
-from khepera_cli import info as info_cmd
-from khepera_cli import mock_cmd
+from khepera_cli import calibrate_cmd, download_cmd, evolve_cmd, mock_cmd, simulate_cmd, tables_cmd
 from khepera_cli import demo as demo_cmd
+from khepera_cli import info as info_cmd
 
 app = typer.Typer(
     name="khepera",
@@ -17,14 +17,16 @@ app = typer.Typer(
 )
 
 app.command("info")(info_cmd.info)
-app.command("demo")(demo_cmd.demo)
 app.add_typer(mock_cmd.app, name="mock")
-
-from khepera_cli import calibrate_cmd, tables_cmd
-
 tables_cmd.app.add_typer(calibrate_cmd.compare_app)
 app.add_typer(tables_cmd.app, name="tables", help="Inspect, plot, compare, import and export calibration tables.")
 app.add_typer(calibrate_cmd.app, name="calibrate", help="Measure IR sweeps and the motor grid on a robot.")
+app.command("simulate")(simulate_cmd.simulate)
+app.command("evolve")(evolve_cmd.evolve)
+app.command("report")(evolve_cmd.report)
+app.command("download")(download_cmd.download)
+app.command("compare")(download_cmd.compare)
+app.command("demo")(demo_cmd.demo)
 
 
 def main() -> None:

@@ -1,0 +1,339 @@
+"""The genotype (8 bits per parameter, direct encoding) and its file, ``genome.json``.
+
+Encoding (paper section 4.2; Evorobot): each of the controller's 24 parameters (20 weights and 4
+biases, layout of :mod:`simulator.controller`) is one gene, an integer ``g`` in 0..255 (8 bits, most
+significant first in the bit string), decoded linearly onto [-r, +r]::
+
+    w = -r + g * (2 r / 255)         (g = 0 -> -r, g = 255 -> +r; r = weight_range, default 5)
+
+The paper says "192 bits" (24 x 8) in section 4.2 and "22 free parameters (20 weights and 2 biases)"
+in section 6; the network of section 4.1 has 4 output units, each with a bias, so we use 24.
+
+A genome file carries the genes, the decoded weights (key ``"weights"``, so that any tool reading a
+``{"weights": [...]}`` JSON can run it), the architecture and input/output mapping, the thresholds, the
+motor states and the provenance; docs/evolution.md, "genome.json", describes every key.
+:func:`load_genome` validates all of it.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping, Sequence, Union
+
+import numpy as np
+
+from evolve.errors import GenomeError
+from evolve.io import atomic_write_text
+
+__all__ = [
+    "FORMAT",
+    "FORMAT_VERSION",
+    "BITS_PER_PARAMETER",
+    "N_PARAMETERS",
+    "ARCHITECTURE",
+    "Genome",
+    "decode_genes",
+    "encode_weights",
+    "genes_to_bits",
+    "bits_to_genes",
+    "load_genome",
+]
+
+FORMAT = "khepera-hil genome"
+FORMAT_VERSION = 1
+BITS_PER_PARAMETER = 8
+N_PARAMETERS = 24
+GENE_MAX = 2 ** BITS_PER_PARAMETER - 1  # 255
+MAPPING = "w = -r + g * (2 r / 255)"
+
+PathLike = Union[str, Path]
+
+#: The controller of :mod:`simulator.controller`, described for a reader of the file (and checked on load).
+ARCHITECTURE: dict[str, Any] = {
+    "kind": "perceptron",
+    "hidden_units": 0,
+    "activation": "logistic",
+    "n_inputs": 5,
+    "n_outputs": 4,
+    "n_parameters": N_PARAMETERS,
+    "parameter_layout": "params[5*o + k] = weight from input k to output o (20 weights, output-major); "
+                        "params[20 + o] = bias of output o",
+    "observation": "9 values: IR sensors s0..s7 as raw/1023 clipped to 0..1, then the optical barrier (0 or 1)",
+    "inputs": [
+        {"index": 0, "name": "front_left", "source": "s2", "formula": "obs[2]"},
+        {"index": 1, "name": "front_right", "source": "s3", "formula": "obs[3]"},
+        {"index": 2, "name": "left", "source": "s0,s1", "formula": "(obs[0] + obs[1]) / 2"},
+        {"index": 3, "name": "right", "source": "s4,s5", "formula": "(obs[4] + obs[5]) / 2"},
+        {"index": 4, "name": "barrier", "source": "gripper optical barrier", "formula": "obs[8]"},
+    ],
+    "outputs": [
+        {"index": 0, "name": "left_wheel", "meaning": "left motor state = min(floor(y * n_left), n_left - 1)"},
+        {"index": 1, "name": "right_wheel", "meaning": "right motor state = min(floor(y * n_right), n_right - 1)"},
+        {"index": 2, "name": "pickup", "meaning": "y > threshold starts the pick-up procedure (gripper empty)"},
+        {"index": 3, "name": "release", "meaning": "y > threshold starts the release procedure (holding)"},
+    ],
+}
+_INPUT_KEYS = ("index", "name", "source", "formula")
+_OUTPUT_KEYS = ("index", "name", "meaning")
+
+
+# ----------------------------------------------------------------------------------------------- encoding
+
+
+def _check_range(weight_range: float, where: str = "weight_range") -> float:
+    if isinstance(weight_range, bool) or not isinstance(weight_range, (int, float, np.floating)) \
+            or not math.isfinite(weight_range) or weight_range <= 0:
+        raise GenomeError(f"{where} must be a positive number, got {weight_range!r}")
+    return float(weight_range)
+
+
+def _check_genes(genes: Any, where: str = "genes") -> np.ndarray:
+    arr = np.asarray(genes)
+    if arr.ndim == 0 or arr.shape[-1] != N_PARAMETERS:
+        raise GenomeError(f"{where} must hold {N_PARAMETERS} genes per genome, got shape {arr.shape}")
+    if arr.dtype.kind not in "iu":
+        raise GenomeError(f"{where} must be integers 0..{GENE_MAX}, got dtype {arr.dtype}")
+    if arr.size and (arr.min() < 0 or arr.max() > GENE_MAX):
+        raise GenomeError(f"{where} must be integers 0..{GENE_MAX}, found {int(arr.min())}..{int(arr.max())}")
+    return arr.astype(np.uint8)
+
+
+def decode_genes(genes: Any, weight_range: float = 5.0) -> np.ndarray:
+    """Genes (..., 24) integers 0..255 -> weights (..., 24) float64: ``w = -r + g * 2r / 255``."""
+    g = _check_genes(genes)
+    r = _check_range(weight_range)
+    return -r + g.astype(np.float64) * (2.0 * r / GENE_MAX)
+
+
+def encode_weights(weights: Any, weight_range: float = 5.0) -> np.ndarray:
+    """The nearest genes of weights (clipped to [-r, r]); ``decode_genes(encode_weights(w))`` rounds w."""
+    r = _check_range(weight_range)
+    w = np.asarray(weights, dtype=np.float64)
+    if not np.all(np.isfinite(w)):
+        raise GenomeError("weights must be finite")
+    g = np.rint((np.clip(w, -r, r) + r) * (GENE_MAX / (2.0 * r)))
+    return g.astype(np.uint8)
+
+
+def genes_to_bits(genes: Any) -> str:
+    """The 192-bit string of one genome (8 bits per gene, most significant first)."""
+    g = _check_genes(genes)
+    if g.shape != (N_PARAMETERS,):
+        raise GenomeError(f"genes must have shape ({N_PARAMETERS},), got {g.shape}")
+    return "".join(format(int(v), "08b") for v in g)
+
+
+def bits_to_genes(bits: str) -> np.ndarray:
+    """Inverse of :func:`genes_to_bits`."""
+    n = N_PARAMETERS * BITS_PER_PARAMETER
+    if not isinstance(bits, str) or len(bits) != n or set(bits) - {"0", "1"}:
+        raise GenomeError(f"bits must be a string of {n} characters 0/1")
+    return np.array([int(bits[k:k + 8], 2) for k in range(0, n, 8)], dtype=np.uint8)
+
+
+# ----------------------------------------------------------------------------------------------- Genome
+
+
+@dataclass(frozen=True, eq=False)
+class Genome:
+    """One evolved individual: genes, how to decode them, and what is needed to run it.
+
+    Attributes:
+        genes: (24,) uint8, one gene per parameter.
+        weight_range: r of the decoding.
+        threshold: trigger threshold of the pick-up and release outputs (the world's controller threshold).
+        speeds_left, speeds_right: the motor table's states (Khepera speed units) the wheel outputs select.
+        provenance: where it comes from (run, seed, replicate, generation, fitness, tables, world, ...).
+    """
+
+    genes: np.ndarray
+    weight_range: float = 5.0
+    threshold: float = 0.5
+    speeds_left: tuple[float, ...] = ()
+    speeds_right: tuple[float, ...] = ()
+    provenance: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        genes = _check_genes(self.genes)
+        if genes.shape != (N_PARAMETERS,):
+            raise GenomeError(f"genes must have shape ({N_PARAMETERS},), got {genes.shape}")
+        genes = genes.copy()
+        genes.setflags(write=False)
+        object.__setattr__(self, "genes", genes)
+        object.__setattr__(self, "weight_range", _check_range(self.weight_range))
+        t = self.threshold
+        if isinstance(t, bool) or not isinstance(t, (int, float)) or not 0.0 < t < 1.0:
+            raise GenomeError(f"threshold must lie strictly between 0 and 1, got {t!r}")
+        object.__setattr__(self, "threshold", float(t))
+        for name in ("speeds_left", "speeds_right"):
+            object.__setattr__(self, name, _speeds(getattr(self, name), name))
+        if not isinstance(self.provenance, Mapping):
+            raise GenomeError("provenance must be a mapping")
+
+    @property
+    def weights(self) -> np.ndarray:
+        """The 24 decoded parameters (for :func:`simulator.controller.forward`)."""
+        return decode_genes(self.genes, self.weight_range)
+
+    @property
+    def bits(self) -> str:
+        """The 192-bit genotype."""
+        return genes_to_bits(self.genes)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Genome):
+            return NotImplemented
+        return (np.array_equal(self.genes, other.genes) and self.weight_range == other.weight_range
+                and self.threshold == other.threshold and self.speeds_left == other.speeds_left
+                and self.speeds_right == other.speeds_right and dict(self.provenance) == dict(other.provenance))
+
+    def to_dict(self) -> dict[str, Any]:
+        """The genome.json object (docs/evolution.md, "genome.json")."""
+        return {
+            "format": FORMAT,
+            "format_version": FORMAT_VERSION,
+            "genes": [int(g) for g in self.genes],
+            "bits": self.bits,
+            "encoding": {"bits_per_parameter": BITS_PER_PARAMETER, "n_parameters": N_PARAMETERS,
+                         "weight_range": self.weight_range, "mapping": MAPPING, "bit_order": "msb-first"},
+            "weights": [float(w) for w in self.weights],
+            "architecture": copy.deepcopy(ARCHITECTURE),
+            "thresholds": {"pickup": self.threshold, "release": self.threshold},
+            "motor_states": {"speeds_left": list(self.speeds_left), "speeds_right": list(self.speeds_right),
+                             "unit": "Khepera speed units (D command)",
+                             "rule": "state index = min(floor(y * n), n - 1), n = number of states"},
+            "provenance": copy.deepcopy(dict(self.provenance)),
+        }
+
+    def to_json(self) -> str:
+        """:meth:`to_dict` as text (two-space indent, trailing newline)."""
+        return json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n"
+
+    def save(self, path: PathLike) -> Path:
+        """Write the file atomically (temporary file + rename)."""
+        return atomic_write_text(path, self.to_json())
+
+    @classmethod
+    def from_dict(cls, data: Any, where: str = "genome") -> "Genome":
+        """Validate a parsed genome.json object; every fault is a one-line :class:`GenomeError`."""
+        return _from_dict(data, where)
+
+
+def _speeds(values: Sequence[float], name: str) -> tuple[float, ...]:
+    try:
+        out = tuple(float(v) for v in values)
+    except (TypeError, ValueError):
+        raise GenomeError(f"{name} must be a list of numbers") from None
+    if not all(math.isfinite(v) for v in out):
+        raise GenomeError(f"{name} must be finite numbers")
+    return out
+
+
+# ----------------------------------------------------------------------------------------------- reading
+
+
+def load_genome(path: PathLike) -> Genome:
+    """Read and validate a genome.json (format, version, shape, mapping, consistency).
+
+    Raises:
+        GenomeError: one line naming the file and the fault.
+    """
+    where = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise GenomeError(f"{where}: genome file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise GenomeError(f"{where}: cannot read the genome file ({exc})") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise GenomeError(f"{where}: not valid JSON (line {exc.lineno}: {exc.msg})") from None
+    return _from_dict(data, where)
+
+
+def _need(data: Mapping[str, Any], key: str, kind: type, where: str) -> Any:
+    if key not in data:
+        raise GenomeError(f"{where}: missing {key!r}")
+    value = data[key]
+    if not isinstance(value, kind) or isinstance(value, bool) and kind is not bool:
+        raise GenomeError(f"{where}: {key!r} must be {kind.__name__}, got {type(value).__name__}")
+    return value
+
+
+def _from_dict(data: Any, where: str) -> Genome:
+    if not isinstance(data, Mapping):
+        raise GenomeError(f"{where}: a genome file holds a JSON object, found {type(data).__name__}")
+    if data.get("format") != FORMAT:
+        raise GenomeError(f"{where}: format is {data.get('format')!r}, expected {FORMAT!r} (not a genome file?)")
+    version = data.get("format_version")
+    if isinstance(version, bool) or not isinstance(version, int):
+        raise GenomeError(f"{where}: format_version must be an integer, got {version!r}")
+    if version != FORMAT_VERSION:
+        raise GenomeError(f"{where}: format_version {version} is not the version this toolkit reads "
+                          f"({FORMAT_VERSION})")
+    genes_raw = _need(data, "genes", list, where)
+    if len(genes_raw) != N_PARAMETERS or not all(isinstance(g, int) and not isinstance(g, bool) for g in genes_raw):
+        raise GenomeError(f"{where}: 'genes' must be a list of {N_PARAMETERS} integers 0..{GENE_MAX} "
+                          f"(found {len(genes_raw)} values)")
+    try:
+        genes = _check_genes(np.array(genes_raw, dtype=np.int64))
+    except GenomeError as exc:
+        raise GenomeError(f"{where}: {exc}") from None
+    if "bits" in data and (not isinstance(data["bits"], str) or data["bits"] != genes_to_bits(genes)):
+        raise GenomeError(f"{where}: 'bits' does not match 'genes'")
+    enc = _need(data, "encoding", dict, where)
+    if enc.get("bits_per_parameter") != BITS_PER_PARAMETER or enc.get("n_parameters") != N_PARAMETERS:
+        raise GenomeError(f"{where}: encoding must be {BITS_PER_PARAMETER} bits x {N_PARAMETERS} parameters, got "
+                          f"{enc.get('bits_per_parameter')!r} x {enc.get('n_parameters')!r}")
+    if enc.get("mapping") != MAPPING:
+        raise GenomeError(f"{where}: encoding mapping {enc.get('mapping')!r} is not {MAPPING!r}")
+    try:
+        r = _check_range(enc.get("weight_range"), "encoding.weight_range")
+    except GenomeError as exc:
+        raise GenomeError(f"{where}: {exc}") from None
+    weights = _need(data, "weights", list, where)
+    if len(weights) != N_PARAMETERS or not all(isinstance(w, (int, float)) and not isinstance(w, bool)
+                                               for w in weights):
+        raise GenomeError(f"{where}: 'weights' must be {N_PARAMETERS} numbers, got {len(weights)} values")
+    expected = decode_genes(genes, r)
+    if not np.allclose(np.array(weights, dtype=float), expected, rtol=0.0, atol=1e-9):
+        k = int(np.argmax(np.abs(np.array(weights, dtype=float) - expected)))
+        raise GenomeError(f"{where}: weights[{k}] = {weights[k]!r} is not the decoded gene {int(genes[k])} "
+                          f"({expected[k]!r})")
+    _check_architecture(_need(data, "architecture", dict, where), where)
+    thr = _need(data, "thresholds", dict, where)
+    if set(thr) != {"pickup", "release"} or thr["pickup"] != thr["release"]:
+        raise GenomeError(f"{where}: 'thresholds' must give one value for 'pickup' and 'release' "
+                          "(the simulator's controller has one threshold)")
+    motor = _need(data, "motor_states", dict, where)
+    prov = data.get("provenance", {})
+    if not isinstance(prov, dict):
+        raise GenomeError(f"{where}: 'provenance' must be an object")
+    try:
+        return Genome(genes=genes, weight_range=r, threshold=thr["pickup"],
+                      speeds_left=motor.get("speeds_left", ()), speeds_right=motor.get("speeds_right", ()),
+                      provenance=prov)
+    except GenomeError as exc:
+        raise GenomeError(f"{where}: {exc}") from None
+
+
+def _check_architecture(arch: Mapping[str, Any], where: str) -> None:
+    for key in ("kind", "hidden_units", "activation", "n_inputs", "n_outputs", "n_parameters"):
+        if arch.get(key) != ARCHITECTURE[key]:
+            raise GenomeError(f"{where}: architecture.{key} is {arch.get(key)!r}; this toolkit runs "
+                              f"{ARCHITECTURE[key]!r}")
+    for part, keys in (("inputs", _INPUT_KEYS), ("outputs", _OUTPUT_KEYS)):
+        got = arch.get(part)
+        want = ARCHITECTURE[part]
+        if not isinstance(got, list) or len(got) != len(want):
+            raise GenomeError(f"{where}: architecture.{part} must list {len(want)} entries")
+        for k, (g, w) in enumerate(zip(got, want)):
+            if not isinstance(g, dict) or any(g.get(key) != w[key] for key in keys):
+                raise GenomeError(f"{where}: architecture.{part}[{k}] is {g!r}; expected {w!r} "
+                                  "(another input/output mapping)")
+

@@ -1,0 +1,792 @@
+"""Run an evolved controller on the robot: the download harness (project issue 6).
+
+The host runs the paper's perceptron in the robot's 100 ms control loop, paced by the link's clock
+(``robot.link.clock``: virtual on ``mock://``, real and possibly scaled on a serial port or pty)::
+
+    every 100 ms:  N  (8 IR)  ->  T,1,G (barrier)  ->  network (simulator.controller)  ->  D,l,r
+                   (D is skipped when the speeds did not change)
+
+The network is :class:`simulator.controller.PerceptronController` - the simulator's own code - and a wheel
+output picks a state of the motor table the genome was evolved on; its speed (Khepera units) is sent.
+A trigger starts a procedure that takes the simulator's number of 100 ms steps per phase
+(``World.pickup`` / ``World.release``), the trigger cycle being its first step::
+
+    pick-up:  back off (D,-v,-v)  | lower the arm (D,0,0; T,1,E,down) | close (T,1,D,1) | raise (T,1,E,up)
+    release:  lower the arm (D,0,0; T,1,E,down) | open (T,1,D,0)      | raise (T,1,E,up)
+
+A procedure cycle reads only the barrier (the network is not consulted, as in the simulator). A command
+that fails (the driver gave up after its retries) is resent at the next cycle; ``max_lost_cycles``
+consecutive failing cycles end the run ("robot stopped answering"), and so does a lost line at once.
+Whatever ends the run (the last step, Ctrl-C, an error, a lost line) leaves the motors stopped and the
+gripper open with the arm up, where the line allows it.
+
+Scoring, placement and logs live beside: :mod:`evolve.judge`, :mod:`evolve.harness_placement`,
+:mod:`evolve.cyclelog`. The command is ``khepera download`` (``khepera_cli/download_cmd.py``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as _dt
+import logging
+import math
+from collections import Counter
+from dataclasses import asdict, dataclass, field
+from typing import Any, Optional, Protocol, Sequence
+
+import numpy as np
+
+from evolve.cyclelog import CycleLog, CycleRecord
+from evolve.harness_errors import HarnessError
+from evolve.harness_fitness import observed_result, score_result
+from evolve.harness_genome import HarnessGenome
+from evolve.harness_placement import NoPlacement, Placer, StartPose, spawn_target_xy, start_poses
+from evolve.harness_setup import check_motor_states
+from evolve.judge import (
+    EVENT_KINDS,
+    RELEASE_OUTSIDE,
+    JudgedEvent,
+    JudgeRules,
+    KeySource,
+    NoKeys,
+    ProcedureRecord,
+    SensorJudge,
+    TruthRecorder,
+    judge_accuracy,
+    make_judge,
+)
+from khepera_hw.commands import BASE, GRIPPER
+from khepera_hw.errors import ConnectionLostError, KheperaError, PortError
+from simulator.controller import PerceptronController, observation_from_readings
+from simulator.tables import SimTables
+from simulator.world import World
+
+__all__ = [
+    "SUMMARY_FORMAT",
+    "DownloadConfig",
+    "PhaseStep",
+    "pickup_plan",
+    "release_plan",
+    "HarnessObserver",
+    "NullObserver",
+    "DownloadRun",
+    "run_download",
+    "timing_stats",
+    "quiet_link_warnings",
+]
+
+SUMMARY_FORMAT = "khepera-hil download summary"
+_PICKUP_EVENTS = ("pickup_attempt", "pickup_success", "pickup_nothing", "wall_grasp")
+_RELEASE_EVENTS = ("release_outside", "release_inside")
+
+
+@dataclass(frozen=True)
+class DownloadConfig:
+    """How a run goes.
+
+    Attributes:
+        epochs, steps: epochs of ``steps`` control cycles each (the paper: 5 x 500).
+        seed: seed of the start poses (the simulator's rule) and of targets put back after a release outside.
+        judge: ``"sensors"`` or ``"operator"`` (:mod:`evolve.judge`).
+        period_s: the control cycle (robot seconds).
+        max_lost_cycles: this many consecutive cycles with a failed command end the run.
+        settle_s: robot seconds given to the gripper to open and raise its arm before an epoch.
+        rules: the judges' thresholds.
+    """
+
+    epochs: int = 5
+    steps: int = 500
+    seed: int = 0
+    judge: str = "sensors"
+    period_s: float = 0.1
+    max_lost_cycles: int = 3
+    settle_s: float = 1.0
+    rules: JudgeRules = field(default_factory=JudgeRules)
+
+    def __post_init__(self) -> None:
+        for name in ("epochs", "steps", "max_lost_cycles"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise HarnessError(f"{name} must be a positive integer, got {v!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise HarnessError(f"seed must be a non-negative integer, got {self.seed!r}")
+        for name in ("period_s", "settle_s"):
+            v = getattr(self, name)
+            strict = name == "period_s"
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 \
+                    or (strict and v == 0):
+                raise HarnessError(f"{name} must be a finite number {'>' if strict else '>='} 0, got {v!r}")
+        if self.judge not in ("sensors", "operator"):
+            raise HarnessError(f"judge must be 'sensors' or 'operator', got {self.judge!r}")
+
+    def as_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["rules"] = self.rules.as_dict()
+        return d
+
+
+# ------------------------------------------------------------------------------------------ procedures
+
+
+@dataclass(frozen=True)
+class PhaseStep:
+    """One 100 ms step of a procedure: its phase name and the commands due at its start.
+
+    Commands: ``("D", l, r)`` wheel speeds, ``("E", pos)`` arm position, ``("F", closed)`` fingers,
+    ``("F?", False)`` open the fingers only if the barrier sees nothing (after a failed grasp).
+    """
+
+    phase: str
+    commands: tuple[tuple[Any, ...], ...] = ()
+
+
+def pickup_plan(world: World, backoff_speed: int, arm_down: int, arm_up: int) -> list[PhaseStep]:
+    """The pick-up procedure, step by step, with the simulator's step counts (``world.pickup``)."""
+    pu = world.pickup
+    steps: list[PhaseStep] = []
+    for k in range(pu.backoff_steps):
+        steps.append(PhaseStep("pickup:backoff", ((("D", -backoff_speed, -backoff_speed),) if k == 0 else ())))
+    for k in range(pu.lower_steps):
+        steps.append(PhaseStep("pickup:lower", (("D", 0, 0), ("E", arm_down)) if k == 0 else ()))
+    for k in range(pu.close_steps):
+        steps.append(PhaseStep("pickup:close", (("F", True),) if k == 0 else ()))
+    for k in range(pu.raise_steps):
+        cmds: tuple[tuple[Any, ...], ...] = ()
+        if k == 0:
+            cmds = (("E", arm_up),)
+        elif k == 1:
+            cmds = (("F?", False),)
+        steps.append(PhaseStep("pickup:raise", cmds))
+    if pu.lower_steps == 0:  # a degenerate world: stop and lower at the close step
+        i = pu.backoff_steps
+        steps[i] = PhaseStep(steps[i].phase, (("D", 0, 0), ("E", arm_down)) + steps[i].commands)
+    return steps
+
+
+def release_plan(world: World, arm_down: int, arm_up: int) -> list[PhaseStep]:
+    """The release procedure, step by step, with the simulator's step counts (``world.release``)."""
+    re_ = world.release
+    steps: list[PhaseStep] = []
+    for k in range(re_.lower_steps):
+        steps.append(PhaseStep("release:lower", (("D", 0, 0), ("E", arm_down)) if k == 0 else ()))
+    for k in range(re_.open_steps):
+        steps.append(PhaseStep("release:open", (("F", False),) if k == 0 else ()))
+    for k in range(re_.raise_steps):
+        steps.append(PhaseStep("release:raise", (("E", arm_up),) if k == 0 else ()))
+    if re_.lower_steps == 0:
+        steps[0] = PhaseStep(steps[0].phase, (("D", 0, 0), ("E", arm_down)) + steps[0].commands)
+    return steps
+
+
+# ------------------------------------------------------------------------------------------ observers
+
+
+class HarnessObserver(Protocol):
+    """What a display gets from the run (all optional to act on)."""
+
+    def epoch_started(self, epoch: int, pose: StartPose, placement: str) -> None: ...
+
+    def cycle(self, record: CycleRecord, run: "DownloadRun") -> None: ...
+
+    def warn(self, message: str) -> None: ...
+
+    def epoch_ended(self, epoch: int, run: "DownloadRun") -> None: ...
+
+
+class NullObserver:
+    """Shows nothing."""
+
+    def epoch_started(self, epoch: int, pose: StartPose, placement: str) -> None:
+        pass
+
+    def cycle(self, record: CycleRecord, run: "DownloadRun") -> None:
+        pass
+
+    def warn(self, message: str) -> None:
+        pass
+
+    def epoch_ended(self, epoch: int, run: "DownloadRun") -> None:
+        pass
+
+
+class _RobotSilent(Exception):
+    """Consecutive cycles failed: the robot stopped answering."""
+
+
+@dataclass
+class _Running:
+    record: ProcedureRecord
+    plan: list[PhaseStep]
+    k: int = 0
+
+
+@contextlib.contextmanager
+def quiet_link_warnings() -> Any:
+    """Mute the driver's warnings about best-effort commands (the safety stop) that fail on a dead line.
+
+    The harness reports what was acknowledged in the summary (``safety``) instead, in one line.
+    """
+    logger = logging.getLogger("khepera_hw.link")
+    level = logger.level
+    logger.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        logger.setLevel(level)
+
+
+def _pct(values: Sequence[float], q: float) -> Optional[float]:
+    return float(np.percentile(values, q)) if len(values) else None
+
+
+def timing_stats(cycle_s: Sequence[float], work_s: Sequence[float], serial_s: Sequence[float],
+                 jitter_s: Sequence[float], period_s: float, overruns: int) -> dict[str, Any]:
+    """Cycle-time distribution of a run (robot seconds)."""
+    c = np.asarray(cycle_s, dtype=float)
+    s = np.asarray(serial_s, dtype=float)
+    share = (s / c)[c > 0] if c.size else np.zeros(0)
+    r = lambda v: None if v is None else round(v, 6)  # noqa: E731
+    return {
+        "period_s": period_s,
+        "cycles": int(c.size),
+        "cycle_median_s": r(_pct(c, 50)), "cycle_p99_s": r(_pct(c, 99)),
+        "cycle_max_s": r(float(c.max())) if c.size else None,
+        "work_median_s": r(_pct(work_s, 50)), "work_p99_s": r(_pct(work_s, 99)),
+        "serial_median_s": r(_pct(s, 50)), "serial_p99_s": r(_pct(s, 99)),
+        "serial_share_median": r(float(np.median(share))) if share.size else None,
+        "serial_share_mean": r(float(s.sum() / c.sum())) if c.size and c.sum() > 0 else None,
+        "jitter_median_s": r(_pct(jitter_s, 50)), "jitter_p99_s": r(_pct(jitter_s, 99)),
+        "overruns": int(overruns),
+    }
+
+
+# ------------------------------------------------------------------------------------------ the run
+
+
+class DownloadRun:
+    """One run of a genome on a robot. Use :func:`run_download`, or build it and call :meth:`run`.
+
+    Args:
+        robot: a connected :class:`khepera_hw.Khepera` with its gripper.
+        genome: the controller (:func:`evolve.harness_genome.load_harness_genome`).
+        tables: the tables the genome was evolved on (its motor table maps wheel outputs to speeds).
+        world: the world (procedure step counts, arena, threshold).
+        config: epochs, steps, seed, judge...
+        log: the cycle log (CSV + JSON summary).
+        placer: who places the robot and the target (default: nobody).
+        supervisor: the mock's supervisor (ground truth), or None on a real robot.
+        keys: the operator's key presses (``--judge operator``).
+        observer: the live display.
+        context: extra entries for the summary (port, command line...).
+    """
+
+    def __init__(self, robot: Any, genome: HarnessGenome, tables: SimTables, world: World,
+                 config: DownloadConfig, log: CycleLog, *, placer: Optional[Placer] = None,
+                 supervisor: Any = None, keys: Optional[KeySource] = None,
+                 observer: Optional[HarnessObserver] = None, context: Optional[dict[str, Any]] = None) -> None:
+        if robot.gripper is None:
+            raise HarnessError(f"{robot.name}: the robot has no gripper turret; the controller needs it")
+        self.robot = robot
+        self.genome = genome
+        self.tables = tables
+        self.world = world
+        self.config = config
+        self.log = log
+        self.placer: Placer = placer if placer is not None else NoPlacement()
+        self.supervisor = supervisor
+        self.truth = TruthRecorder(supervisor) if supervisor is not None else None
+        self.keys: KeySource = keys if keys is not None else NoKeys()
+        self.observer: HarnessObserver = observer if observer is not None else NullObserver()
+        self.context = dict(context or {})
+        self.clock = robot.link.clock
+        self.rules = config.rules
+        self.judge: SensorJudge = make_judge(config.judge, config.rules)
+        check_motor_states(genome, tables)
+        threshold = genome.threshold if genome.threshold is not None else world.controller.threshold
+        self.controller = PerceptronController(genome.weights, tables.motor.speeds_left, tables.motor.speeds_right,
+                                               threshold=threshold)
+        self.controller.act(np.zeros(9))  # compile / load the network now, not in the first cycle
+        gs = robot.gripper.settings
+        self.arm_up, self.arm_down = gs.arm_up, gs.arm_down
+        pu = world.pickup
+        self.backoff_speed = (abs(robot.units.mm_s_to_speed(pu.backoff_mm / (pu.backoff_steps * config.period_s)))
+                              if pu.backoff_steps else 0)
+        self._pickup_plan = pickup_plan(world, self.backoff_speed, self.arm_down, self.arm_up)
+        self._release_plan = release_plan(world, self.arm_down, self.arm_up)
+        self._term = robot.settings.terminator_bytes
+        self._rng = np.random.default_rng(config.seed)
+        self.starts: list[StartPose] = start_poses(tables, world, config.seed, config.epochs)
+        # run state
+        self.epoch = 0
+        self.step = 0
+        self.speeds: Optional[tuple[int, int]] = None
+        self.fingers_closed: Optional[bool] = None
+        self.arm_is_up: Optional[bool] = None
+        self.proc: Optional[_Running] = None
+        self._pending: list[tuple[Any, ...]] = []
+        self._last_proc: Optional[ProcedureRecord] = None
+        self._replace_pending = False
+        self.procedures: list[ProcedureRecord] = []
+        self.judge_counts: list[Counter[str]] = []
+        self.truth_counts: list[Counter[str]] = []
+        self.holding_steps: list[int] = []
+        self.busy_steps: list[int] = []
+        self.per_epoch: list[dict[str, Any]] = []
+        self.cycle_s: list[float] = []
+        self.work_s: list[float] = []
+        self.serial_s: list[float] = []
+        self.jitter_s: list[float] = []
+        self.overruns = 0
+        self.lost_cycles = 0
+        self.failed_commands = 0
+        self._consecutive_lost = 0
+        self.steps_done = 0
+        self.status = "not started"
+        self.message = ""
+        self.safety: dict[str, Any] = {}
+        self.last_record: Optional[CycleRecord] = None
+        self._t_run0 = 0.0
+        self._started = ""
+
+    # -- the wire: each command timed and named ------------------------------------------------------
+    def _send(self, rec: CycleRecord, cmd: tuple[Any, ...]) -> Any:
+        """Send one command (raises the driver's error); records its name and serial time."""
+        robot, g = self.robot, self.robot.gripper
+        kind = cmd[0]
+        t0 = self.clock.monotonic()
+        try:
+            if kind == "N":
+                rec.commands.append("N")
+                return robot.read_proximity()
+            if kind == "G":
+                rec.commands.append("T,1,G")
+                return g.read_barrier()
+            if kind == "D":
+                rec.commands.append(f"D,{cmd[1]},{cmd[2]}")
+                robot.set_speed(cmd[1], cmd[2])
+                self.speeds = (cmd[1], cmd[2])
+                return None
+            if kind == "E":
+                rec.commands.append(f"T,1,E,{cmd[1]}")
+                g.set_arm(cmd[1])
+                self.arm_is_up = cmd[1] == self.arm_up
+                return None
+            if kind == "F":
+                rec.commands.append(f"T,1,D,{int(cmd[1])}")
+                g.set_fingers(bool(cmd[1]))
+                self.fingers_closed = bool(cmd[1])
+                return None
+            raise HarnessError(f"internal: unknown command {cmd!r}")  # pragma: no cover
+        finally:
+            rec.serial_s += self.clock.monotonic() - t0
+
+    def _try(self, rec: CycleRecord, cmd: tuple[Any, ...]) -> tuple[bool, Any]:
+        """Send; a failure that is not a lost line is recorded in ``rec`` and returns (False, None)."""
+        try:
+            return True, self._send(rec, cmd)
+        except (ConnectionLostError, PortError):
+            raise
+        except KheperaError as exc:
+            self.failed_commands += 1
+            rec.commands[-1] += "!"
+            rec.failed = (rec.failed + "; " if rec.failed else "") + " ".join(str(exc).split())
+            return False, None
+
+    # -- one cycle -----------------------------------------------------------------------------------
+    def _judged(self, rec: CycleRecord, events: list[JudgedEvent]) -> None:
+        for ev in events:
+            rec.judge_events.append(ev.kind)
+            self.judge_counts[-1][ev.kind] += 1
+            proc = next((p for p in reversed(self.procedures) if p.id == ev.procedure), None) \
+                if ev.procedure is not None else None
+            if proc is not None:
+                if ev.kind == "wall_grasp":
+                    proc.judged_wall_grasp = True
+                elif ev.kind in ("pickup_success", "pickup_nothing", "release_outside", "release_inside"):
+                    proc.judged = ev.kind
+            if ev.kind == RELEASE_OUTSIDE and self.truth is None:
+                self._replace_pending = True
+
+    def _start_procedure(self, kind: str, rec: CycleRecord, ir: Sequence[int]) -> None:
+        record = ProcedureRecord(id=len(self.procedures), kind=kind, epoch=self.epoch, start_step=self.step)
+        self.procedures.append(record)
+        plan = self._pickup_plan if kind == "pickup" else self._release_plan
+        self.proc = _Running(record, plan)
+        if kind == "pickup":
+            self._judged(rec, self.judge.on_pickup_start(record.id, self.step, ir))
+            if self.fingers_closed is not False:
+                self._pending.append(("F", False))  # ready the fingers (after a grasp that got nothing)
+        else:
+            self._judged(rec, self.judge.on_release_start(record.id, self.step, ir))
+
+    def _procedure_step(self, rec: CycleRecord, barrier: Optional[int]) -> bool:
+        """Run the current procedure's step; returns False if a command failed."""
+        run = self.proc
+        assert run is not None
+        step = run.plan[run.k]
+        rec.phase = step.phase
+        rec.note = rec.note or f"{run.record.kind} {run.record.id} step {run.k + 1}/{len(run.plan)}"
+        for cmd in step.commands:
+            if cmd[0] == "F?":
+                if barrier is not None and not self.rules.held(barrier):
+                    self._pending.append(("F", False))
+            elif cmd[0] == "D" and self.speeds == (cmd[1], cmd[2]):
+                continue
+            else:
+                self._pending.append(cmd)
+        ok = True
+        while self._pending:
+            sent, _ = self._try(rec, self._pending[0])
+            if not sent:
+                ok = False
+                break
+            self._pending.pop(0)
+        if run.record.kind == "release" and run.k == self.world.release.lower_steps:
+            self._judged(rec, self.judge.on_release_drop(run.record.id, self.step))
+        run.k += 1
+        if run.k >= len(run.plan):
+            run.record.end_step = self.step
+            ending = self.judge.on_pickup_end if run.record.kind == "pickup" else self.judge.on_release_end
+            self._judged(rec, ending(run.record.id, self.step))
+            self._last_proc = run.record
+            self.proc = None
+        return ok
+
+    def _control(self, rec: CycleRecord) -> bool:
+        """A controller cycle; returns False if a command failed."""
+        ok, ir = self._try(rec, ("N",))
+        if not ok:
+            return False
+        ok, barrier = self._try(rec, ("G",))
+        if not ok:
+            return False
+        ir = [int(v) for v in ir]
+        holding = self.rules.held(barrier)
+        rec.ir, rec.barrier, rec.holding = ir, barrier, holding
+        self._judged(rec, self.judge.on_reading(self.step, ir, barrier))
+        act = self.controller.act(observation_from_readings(ir, holding))
+        rec.outputs = [float(v) for v in act.outputs]
+        rec.states = (act.left_index, act.right_index)
+        if act.pickup and not holding:
+            self._start_procedure("pickup", rec, ir)
+            return self._procedure_step(rec, barrier)
+        if act.release and holding:
+            self._start_procedure("release", rec, ir)
+            return self._procedure_step(rec, barrier)
+        speeds = (int(round(act.left_speed)), int(round(act.right_speed)))
+        rec.speeds = speeds
+        if speeds != self.speeds:
+            sent, _ = self._try(rec, ("D", *speeds))
+            return sent
+        return True
+
+    def _cycle(self, scheduled: float) -> float:
+        """One control cycle starting now; returns the next cycle's scheduled start."""
+        clock, period = self.clock, self.config.period_s
+        start = clock.monotonic()
+        rec = CycleRecord(self.epoch, self.step, t_s=start - self._t_run0, jitter_s=max(0.0, start - scheduled))
+        if self.proc is None and not self._pending:
+            ok = self._control(rec)
+        else:
+            ok_g, barrier = self._try(rec, ("G",))
+            rec.barrier = barrier
+            if barrier is not None:
+                rec.holding = self.rules.held(barrier)
+            self._judged(rec, self.judge.on_reading(self.step, None, barrier))
+            ok = self._procedure_step(rec, barrier) if self.proc is not None else self._flush_pending(rec)
+            ok = ok and ok_g
+        end_work = clock.monotonic()
+        rec.work_s = end_work - start
+        deadline = scheduled + period if start - scheduled < period else start + period
+        if end_work > start + period:
+            rec.overrun = True
+            self.overruns += 1
+            if self.overruns == 1:
+                self.observer.warn(
+                    f"cycle {self.step + 1} of epoch {self.epoch + 1} overran its {period * 1000:.0f} ms: "
+                    f"{rec.work_s * 1000:.0f} ms ({rec.serial_s * 1000:.0f} ms on the serial line); "
+                    "further overruns are counted")
+            next_scheduled = end_work
+        else:
+            clock.sleep(deadline - end_work)
+            next_scheduled = deadline
+        rec.cycle_s = clock.monotonic() - start
+        self._after_cycle(rec)
+        if rec.holding:
+            self.holding_steps[-1] += 1
+        if rec.phase != "control":
+            self.busy_steps[-1] += 1
+        if ok:
+            self._consecutive_lost = 0
+        else:
+            self.lost_cycles += 1
+            self._consecutive_lost += 1
+        self.cycle_s.append(rec.cycle_s)
+        self.work_s.append(rec.work_s)
+        self.serial_s.append(rec.serial_s)
+        self.jitter_s.append(rec.jitter_s)
+        self.log.write(rec)
+        self.last_record = rec
+        self.steps_done += 1
+        self.observer.cycle(rec, self)
+        if self._consecutive_lost >= self.config.max_lost_cycles:
+            raise _RobotSilent(rec.failed)
+        return next_scheduled
+
+    def _flush_pending(self, rec: CycleRecord) -> bool:
+        while self._pending:
+            sent, _ = self._try(rec, self._pending[0])
+            if not sent:
+                return False
+            self._pending.pop(0)
+        rec.phase = "recover"
+        return True
+
+    def _after_cycle(self, rec: CycleRecord) -> None:
+        """Ground truth, the operator's keys, and a target put back after a release outside."""
+        if self.truth is not None:
+            new = self.truth.poll()
+            for ev in new:
+                kind = ev["kind"]
+                rec.truth_events.append(kind)
+                self.truth_counts[-1][kind] += 1
+                target = None
+                if kind in _PICKUP_EVENTS + _RELEASE_EVENTS:
+                    if self.proc is not None:
+                        target = self.proc.record
+                    elif self._last_proc is not None and self._last_proc.end_step is not None \
+                            and self.step <= self._last_proc.end_step + 1 and self._last_proc.epoch == self.epoch:
+                        target = self._last_proc
+                if target is not None:
+                    target.truth.append(kind)
+            if any(e["kind"] == RELEASE_OUTSIDE for e in new) and not isinstance(self.placer, NoPlacement):
+                pose = self.truth.pose()
+                x, y = spawn_target_xy(self.world, self._rng, (pose["x"], pose["y"], pose["heading"]))
+                rec.note = (rec.note + "; " if rec.note else "") + self.placer.replace_target(x, y)
+        presses = self.keys.poll()
+        if presses:
+            rec.keys = presses
+            self._judged(rec, self.judge.on_keys(self.step, presses))
+
+    def _replace_target_by_person(self, rec_note: list[str]) -> None:
+        """A real robot: stop, ask for a new target, and go on (the schedule restarts after)."""
+        self._replace_pending = False
+        if isinstance(self.placer, NoPlacement):
+            return
+        if self.speeds != (0, 0):
+            self.robot.set_speed(0, 0)
+            self.speeds = (0, 0)
+        x, y = spawn_target_xy(self.world, self._rng, None)
+        suspend = getattr(self.keys, "suspend", None)
+        if callable(suspend):
+            suspend()
+        try:
+            rec_note.append(self.placer.replace_target(x, y))
+        finally:
+            resume = getattr(self.keys, "resume", None)
+            if callable(resume):
+                resume()
+
+    # -- epochs --------------------------------------------------------------------------------------
+    def _best_effort(self, spec: Any, payload: bytes) -> bool:
+        link = self.robot.link
+        cfg = link.config
+        return link.try_transact(spec, payload, retries=cfg.stop_retries, timeout=cfg.stop_timeout)
+
+    def _safe_gripper(self) -> dict[str, bool]:
+        """Motors stopped, fingers open, arm up, each as a best effort; what was acknowledged."""
+        t = self._term
+        with quiet_link_warnings():
+            return self._safe_commands(t)
+
+    def _safe_commands(self, t: bytes) -> dict[str, bool]:
+        return {
+            "motors_stopped": self._best_effort(BASE["D"], b"D,0,0" + t),
+            "gripper_open": self._best_effort(GRIPPER["D"], b"T,1,D,0" + t),
+            "arm_up": self._best_effort(GRIPPER["E"], b"T,1,E,%d" % self.arm_up + t),
+        }
+
+    def _prepare_epoch(self, epoch: int) -> None:
+        self.epoch = epoch
+        rec = CycleRecord(epoch, -1, t_s=self.clock.monotonic() - self._t_run0, phase="prepare")
+        clean = self.fingers_closed is False and self.arm_is_up is True and self.speeds == (0, 0)
+        for cmd in (("D", 0, 0), ("F", False), ("E", self.arm_up)):
+            for _ in range(self.config.max_lost_cycles):
+                ok, _ = self._try(rec, cmd)
+                if ok:
+                    break
+            else:
+                raise _RobotSilent(rec.failed)
+        if not clean and self.config.settle_s > 0:
+            self.clock.sleep(self.config.settle_s)
+        pose = self.starts[epoch]
+        suspend = getattr(self.keys, "suspend", None)
+        if callable(suspend):
+            suspend()
+        try:
+            placement = self.placer.place_epoch(pose, self.config.epochs)
+        finally:
+            resume = getattr(self.keys, "resume", None)
+            if callable(resume):
+                resume()
+        self.judge.start_epoch(epoch)
+        self.judge_counts.append(Counter())
+        self.truth_counts.append(Counter())
+        self.holding_steps.append(0)
+        self.busy_steps.append(0)
+        if self.truth is not None:
+            self.truth.skip()
+        self.keys.poll()  # presses during the placement do not count
+        self.proc = None
+        self._pending = []
+        self._last_proc = None
+        self.per_epoch.append({"epoch": epoch, "start": pose.as_dict(), "placement": placement, "steps": 0})
+        rec.note = placement
+        self.log.write(rec)
+        self.observer.epoch_started(epoch, pose, placement)
+
+    def _finish_epoch(self) -> None:
+        rec = CycleRecord(self.epoch, self.config.steps, t_s=self.clock.monotonic() - self._t_run0, phase="end")
+        if self.speeds != (0, 0):
+            self._try(rec, ("D", 0, 0))
+        ok, barrier = self._try(rec, ("G",))
+        rec.barrier = barrier
+        self._judged(rec, self.judge.end_epoch(self.step, barrier if ok else None))
+        # what happens after the last step (a procedure cut short finishing its motion) counts for neither
+        if self.truth is not None:
+            self.truth.skip()
+        self.log.write(rec)
+        entry = self.per_epoch[-1]
+        entry["judge"] = {k: self.judge_counts[-1][k] for k in EVENT_KINDS}
+        entry["truth"] = {k: self.truth_counts[-1][k] for k in EVENT_KINDS} if self.truth is not None else None
+        self.observer.epoch_ended(self.epoch, self)
+
+    def _epoch(self, epoch: int) -> None:
+        self._prepare_epoch(epoch)
+        scheduled = self.clock.monotonic()
+        for step in range(self.config.steps):
+            self.step = step
+            scheduled = self._cycle(scheduled)
+            self.per_epoch[-1]["steps"] = step + 1
+            if self._replace_pending and self.proc is None:
+                notes: list[str] = []
+                self._replace_target_by_person(notes)
+                if notes and self.last_record is not None:
+                    self.log.write(CycleRecord(epoch, step, t_s=self.clock.monotonic() - self._t_run0,
+                                               phase="placement", note="; ".join(notes)))
+                scheduled = self.clock.monotonic()
+        self._finish_epoch()
+
+    # -- the whole run -------------------------------------------------------------------------------
+    def run(self) -> dict[str, Any]:
+        """Run every epoch; returns the summary (also written beside the log). Never raises a driver error.
+
+        ``KeyboardInterrupt`` ends the run as ``"interrupted"`` (the summary says so); the caller decides the
+        exit code from ``summary["status"]``.
+        """
+        self._t_run0 = self.clock.monotonic()
+        self._started = _dt.datetime.now().isoformat(timespec="seconds")
+        self.status, self.message = "running", ""
+        try:
+            for epoch in range(self.config.epochs):
+                self._epoch(epoch)
+                self.log.write_summary(self.summary())
+            self.status, self.message = "completed", f"{self.config.epochs} epochs x {self.config.steps} steps"
+        except KeyboardInterrupt:
+            self.status, self.message = "interrupted", "Ctrl-C: run stopped by the user"
+        except _RobotSilent as exc:
+            self.status = "robot stopped answering"
+            self.message = (f"{self.config.max_lost_cycles} consecutive cycles failed at epoch {self.epoch + 1} "
+                            f"step {self.step + 1}: {exc}")
+        except (ConnectionLostError, PortError) as exc:
+            self.status, self.message = "connection lost", " ".join(str(exc).split())
+        except KheperaError as exc:
+            self.status, self.message = "robot error", " ".join(str(exc).split())
+        except HarnessError as exc:
+            self.status, self.message = "error", str(exc)
+        except Exception as exc:  # noqa: BLE001 - anything else still ends with the robot made safe and a summary
+            self.status = "error"
+            self.message = f"{type(exc).__name__}: {' '.join(str(exc).split())}"
+        finally:
+            try:
+                self.safety = self._safe_gripper()
+            except KeyboardInterrupt:  # a second Ctrl-C: the driver's close still sends D,0,0
+                self.safety = {"motors_stopped": False, "gripper_open": False, "arm_up": False}
+            self.keys.close()
+            summary = self.summary()
+            self.log.write_summary(summary)
+            self.log.close()
+        return summary
+
+    def _fitness(self, counts: list[Counter[str]]) -> Optional[dict[str, Any]]:
+        """The GA's fitness of the epochs run so far (the per-step terms a judge cannot know are 0)."""
+        n = sum(1 for e in self.per_epoch if "judge" in e)
+        if n == 0:
+            return None
+        result = observed_result(counts[:n], self.holding_steps[:n], self.busy_steps[:n], self.config.steps,
+                                 self.config.seed)
+        fit = score_result(result, self.genome.provenance)
+        if counts is self.truth_counts:
+            fit["note"] += "; holding steps from the barrier, as for the judge"
+        return fit
+
+    def totals(self, which: str = "judge") -> dict[str, int]:
+        """Event counts summed over the epochs (``"judge"`` or ``"truth"``)."""
+        counts = self.judge_counts if which == "judge" else self.truth_counts
+        total: Counter[str] = Counter()
+        for c in counts:
+            total.update(c)
+        return {k: int(total[k]) for k in EVENT_KINDS}
+
+    def summary(self) -> dict[str, Any]:
+        """The run summary (what the JSON file beside the log holds)."""
+        judge_totals = self.totals("judge")
+        truth_totals = self.totals("truth") if self.truth is not None else None
+        epochs_done = sum(1 for e in self.per_epoch if "judge" in e)
+        fit_judge = self._fitness(self.judge_counts)
+        fit_truth = self._fitness(self.truth_counts) if truth_totals is not None else None
+        return {
+            "format": SUMMARY_FORMAT,
+            "format_version": 1,
+            "status": self.status,
+            "message": self.message,
+            "started": self._started,
+            "ended": _dt.datetime.now().isoformat(timespec="seconds"),
+            **self.context,
+            "genome": {"path": self.genome.path, "weights": self.genome.weights.tolist(),
+                       "threshold": self.controller.threshold,
+                       "run_manifest": str(self.genome.run_manifest) if self.genome.run_manifest else None,
+                       "provenance": self.genome.provenance},
+            "tables": self.tables.source,
+            "world": self.world.name,
+            "config": self.config.as_dict(),
+            "judge": self.judge.name,
+            "ground_truth": "mock supervisor" if self.truth is not None else None,
+            "placement": getattr(self.placer, "kind", "none"),
+            "procedure_steps": {"pickup": [s.phase for s in self._pickup_plan],
+                                "release": [s.phase for s in self._release_plan],
+                                "backoff_speed": self.backoff_speed},
+            "epochs_done": epochs_done,
+            "steps_done": self.steps_done,
+            "per_epoch": self.per_epoch,
+            "judge_events": judge_totals,
+            "truth_events": truth_totals,
+            "accuracy": judge_accuracy(self.procedures, judge_totals, truth_totals) if truth_totals is not None
+            else None,
+            "fitness": {"judge": fit_judge, "truth": fit_truth},
+            "timing": timing_stats(self.cycle_s, self.work_s, self.serial_s, self.jitter_s, self.config.period_s,
+                                   self.overruns),
+            "lost_cycles": self.lost_cycles,
+            "failed_commands": self.failed_commands,
+            "unattributed_keys": getattr(self.judge, "unattributed_keys", 0),
+            "link": self.robot.stats.as_dict(),
+            "safety": self.safety,
+            "procedures": [p.as_dict() for p in self.procedures],
+            "log": str(self.log.path),
+        }
+
+
+def run_download(robot: Any, genome: HarnessGenome, tables: SimTables, world: World, config: DownloadConfig,
+                 log: CycleLog, **kwargs: Any) -> dict[str, Any]:
+    """Run ``genome`` on ``robot`` (see :class:`DownloadRun` for the arguments); returns the summary."""
+    return DownloadRun(robot, genome, tables, world, config, log, **kwargs).run()

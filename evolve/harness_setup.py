@@ -1,0 +1,141 @@
+"""What a download needs besides the robot: the tables and world the genome was evolved with, a log path.
+
+Tables, in this order:
+
+1. ``--tables DIR`` (checked against the genome's table fingerprints when it has them: a different set
+   is said, different motor states are refused);
+2. the folder recorded in the genome's run folder (``run.json``), checked file by file (SHA-256);
+3. the embedded default tables or ``./tables/`` when their fingerprints are the genome's;
+4. no provenance at all: ``./tables/`` or the embedded default tables (:func:`evolve.sources.resolve_tables`),
+   saying so.
+
+A genome whose provenance names tables that cannot be found is refused, with the advice to pass
+``--tables``. The world: ``--world``, else the run's (``run.json`` keeps its data), else the file the
+provenance names, else the paper's.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+from pathlib import Path
+from typing import Any, Mapping, Optional, Union
+
+from evolve.errors import EvolveError
+from evolve.harness_errors import HarnessError
+from evolve.harness_genome import HarnessGenome
+from simulator.tables import SimTables
+from simulator.world import World
+
+__all__ = ["resolve_tables", "resolve_world", "check_motor_states", "default_log_path"]
+
+PathLike = Union[str, Path]
+
+
+def _same_files(source: Any, record: Optional[Mapping[str, Any]]) -> Optional[bool]:
+    """True / False when the record has fingerprints to compare; None when it has none."""
+    if not record or not isinstance(record.get("files"), Mapping) or not record["files"]:
+        return None
+    return all(source.files.get(name) == digest for name, digest in record["files"].items())
+
+
+def check_motor_states(genome: HarnessGenome, tables: SimTables) -> None:
+    """The genome's motor states (when recorded) must be the motor table's: they map wheel outputs to speeds."""
+    for side in ("left", "right"):
+        mine = getattr(genome, f"speeds_{side}")
+        theirs = [float(v) for v in getattr(tables.motor, f"speeds_{side}")]
+        if mine and list(mine) != theirs:
+            raise HarnessError(f"{genome.path or 'genome'}: its {side} motor states {list(mine)} are not the motor "
+                               f"table's {theirs} ({tables.source}); run it with the tables it was evolved on")
+
+
+def resolve_tables(genome: HarnessGenome, override: Optional[PathLike] = None) -> tuple[SimTables, str]:
+    """The tables to run and compare with, and a line saying where they came from (see the module doc)."""
+    from evolve.sources import load_table_source, reload_tables
+    from evolve.sources import resolve_tables as evolve_tables
+
+    record = genome.tables_record
+    try:
+        if override is not None:
+            source = load_table_source(override, f"tables in {override} (--tables)")
+            same = _same_files(source, record)
+            note = f"tables from --tables: {source.description}"
+            if same is False:
+                note += f" - NOT the tables the genome was evolved on ({record.get('description', '?')})"
+            check_motor_states(genome, source.tables)
+            return source.tables, note
+        run = genome.run_record()
+        if run is not None and isinstance(run.get("tables"), Mapping) and run["tables"].get("directory"):
+            source = reload_tables(run["tables"], None, str(genome.run_manifest))
+            check_motor_states(genome, source.tables)
+            return source.tables, f"tables the genome was evolved on (its run.json): {source.description}"
+        if record is not None and record.get("directory"):
+            source = reload_tables(record, None, f"{genome.path}: provenance")
+            check_motor_states(genome, source.tables)
+            return source.tables, f"tables the genome was evolved on: {source.description}"
+        found = _same_files_anywhere(record) if record is not None else None
+        if found is not None:
+            source = found
+            check_motor_states(genome, source.tables)
+            return source.tables, f"tables the genome was evolved on (same fingerprints): {source.description}"
+        if record is not None and record.get("files"):
+            raise HarnessError(f"{genome.path}: evolved on {record.get('description', 'tables')!r}, which cannot be "
+                               "found (no run.json beside it, fingerprints match neither ./tables/ nor the default "
+                               "tables); pass the tables with --tables DIR")
+        source = evolve_tables(None)
+        check_motor_states(genome, source.tables)
+        return source.tables, f"the genome names no tables: {source.description}"
+    except EvolveError as exc:
+        raise HarnessError(str(exc)) from None
+
+
+def _same_files_anywhere(record: Mapping[str, Any]) -> Any:
+    """A table source among ./tables/ and the embedded defaults whose files are the record's, or None."""
+    from calibration.tables import default_tables_dir
+    from evolve.sources import load_table_source
+
+    for folder in (Path.cwd() / "tables", default_tables_dir()):
+        if not folder.is_dir():
+            continue
+        try:
+            source = load_table_source(folder)
+        except EvolveError:
+            continue
+        if _same_files(source, record):
+            return source
+    return None
+
+
+def resolve_world(genome: HarnessGenome, override: Optional[PathLike] = None) -> tuple[World, str]:
+    """The world (procedure step counts, arena, trigger threshold) and where it came from."""
+    from evolve.sources import resolve_world as evolve_world
+    from evolve.sources import world_from_record
+
+    try:
+        if override is not None:
+            ws = evolve_world(override)
+            return ws.world, f"world {ws.world.name!r} from {override} (--world)"
+        run = genome.run_record()
+        if run is not None and isinstance(run.get("world"), Mapping) and run["world"].get("data"):
+            ws = world_from_record(run["world"], str(genome.run_manifest))
+            return ws.world, f"world {ws.world.name!r} of the genome's run ({genome.run_manifest})"
+        record = genome.world_record
+        if record is not None and record.get("file") and Path(str(record["file"])).is_file():
+            ws = evolve_world(str(record["file"]))
+            if record.get("sha256") and ws.sha256 != record["sha256"]:
+                raise HarnessError(f"{record['file']}: the world file changed since the genome was evolved "
+                                   "(sha256 differs); pass --world FILE")
+            return ws.world, f"world {ws.world.name!r} the genome was evolved in ({record['file']})"
+        if record is not None and record.get("file"):
+            raise HarnessError(f"{genome.path}: evolved in world file {record['file']!r}, which is gone; "
+                               "pass --world FILE")
+        ws = evolve_world(None)
+        return ws.world, "the genome names no world: the paper's (simulator/worlds/paper.json)"
+    except EvolveError as exc:
+        raise HarnessError(str(exc)) from None
+
+
+def default_log_path(genome: HarnessGenome, folder: PathLike = ".") -> Path:
+    """``download-<genome name>-<YYYYmmdd-HHMMSS>.csv`` in ``folder``."""
+    stem = Path(genome.path).stem if genome.path else "genome"
+    stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    return Path(folder) / f"download-{stem}-{stamp}.csv"

@@ -1,0 +1,457 @@
+"""Scoring a run on the robot: what the robot's sensors (or a person) can tell, and the mock's ground truth.
+
+On a real robot nobody knows the true pose, so the judge works from what the robot reports and what a
+person sees. Two judges, with the simulator's event vocabulary:
+
+* :class:`SensorJudge` (``--judge sensors``):
+
+  - *held*: the optical barrier at or above ``barrier_threshold`` (the network's fifth input too);
+  - ``pickup_attempt``: each pick-up procedure the harness starts;
+  - ``pickup_success`` / ``pickup_nothing``: the barrier read in the first cycle after the procedure;
+  - ``wall_grasp``: a pick-up that got nothing, started with a wall ahead: at least ``wall_ahead_count``
+    of the six front sensors s0..s5 at or above ``wall_ahead`` (a wall is wide; the small target lights
+    one or two of them);
+  - ``release_outside`` / ``release_inside``: decided from the sensors at the release trigger: the head
+    is past a wall only when the body nearly touches the wall it faces squarely, i.e. both front sensors
+    (``min(s2, s3)``) at or above ``release_front``;
+  - ``wall_contact``: an episode starts when a sensor of ``contact_sensors`` reaches ``contact_on`` and
+    ends when all are below ``contact_off`` (the body at a wall; an estimate, see docs/harness.md);
+  - ``target_displaced``: not observable; never judged.
+
+* :class:`OperatorJudge` (``--judge operator``): the same, except that a release is outside only when a
+  person presses a key between the moment the fingers open and ``operator_window_steps`` cycles after the
+  release procedure ends. The key source is injectable (:class:`KeySource`).
+
+On a mock robot, :class:`TruthRecorder` reads the supervisor's event log beside the judge, and
+:func:`judge_accuracy` compares the two per procedure and per event kind.
+"""
+
+from __future__ import annotations
+
+import os
+import select
+import sys
+from collections import Counter
+from dataclasses import asdict, dataclass, field
+from typing import Any, Callable, Iterable, Mapping, Optional, Protocol, Sequence
+
+from evolve.harness_errors import HarnessError
+
+__all__ = [
+    "EVENT_KINDS",
+    "JUDGED_KINDS",
+    "PICKUP_ATTEMPT", "PICKUP_SUCCESS", "PICKUP_NOTHING", "WALL_GRASP",
+    "RELEASE_OUTSIDE", "RELEASE_INSIDE", "WALL_CONTACT", "TARGET_DISPLACED",
+    "JudgeRules",
+    "JudgedEvent",
+    "SensorJudge",
+    "OperatorJudge",
+    "KeySource",
+    "ScriptedKeys",
+    "TerminalKeys",
+    "NoKeys",
+    "TruthRecorder",
+    "ProcedureRecord",
+    "judge_accuracy",
+    "make_judge",
+]
+
+# The event vocabulary (docs/architecture.md), defined here by name; a test checks it against the mock's
+# and the simulator's.
+PICKUP_ATTEMPT = "pickup_attempt"
+PICKUP_SUCCESS = "pickup_success"
+PICKUP_NOTHING = "pickup_nothing"
+WALL_GRASP = "wall_grasp"
+RELEASE_OUTSIDE = "release_outside"
+RELEASE_INSIDE = "release_inside"
+WALL_CONTACT = "wall_contact"
+TARGET_DISPLACED = "target_displaced"
+EVENT_KINDS: tuple[str, ...] = (PICKUP_ATTEMPT, PICKUP_SUCCESS, PICKUP_NOTHING, WALL_GRASP, RELEASE_OUTSIDE,
+                                RELEASE_INSIDE, WALL_CONTACT, TARGET_DISPLACED)
+#: What a judge on a real robot can count (``target_displaced`` cannot be seen from the robot).
+JUDGED_KINDS: tuple[str, ...] = EVENT_KINDS[:-1]
+
+
+@dataclass(frozen=True)
+class JudgeRules:
+    """The judges' thresholds (raw readings: IR 0..1023, barrier as ``T,1,G`` reports it).
+
+    The defaults were chosen on the mock robot (docs/harness.md, "Judge rules"); a real robot's sensors
+    differ, so check them against a few runs watched by a person.
+    """
+
+    barrier_threshold: int = 100
+    release_front: int = 450
+    wall_ahead: int = 200
+    wall_ahead_count: int = 3
+    contact_on: int = 1000
+    contact_off: int = 700
+    contact_sensors: tuple[int, ...] = (0, 1, 2, 3, 4, 5, 6, 7)
+    operator_window_steps: int = 20
+
+    def __post_init__(self) -> None:
+        for name in ("barrier_threshold", "release_front", "wall_ahead", "contact_on", "contact_off"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= 1023:
+                raise HarnessError(f"JudgeRules.{name} must be an integer reading 0..1023, got {v!r}")
+        if self.contact_off > self.contact_on:
+            raise HarnessError(f"JudgeRules.contact_off ({self.contact_off}) must not exceed contact_on "
+                               f"({self.contact_on})")
+        if not self.contact_sensors or any(isinstance(s, bool) or s not in range(8) for s in self.contact_sensors):
+            raise HarnessError(f"JudgeRules.contact_sensors must be sensor indices 0..7, got {self.contact_sensors!r}")
+        c = self.wall_ahead_count
+        if isinstance(c, bool) or not isinstance(c, int) or not 1 <= c <= 6:
+            raise HarnessError(f"JudgeRules.wall_ahead_count must be an integer 1..6, got {c!r}")
+        w = self.operator_window_steps
+        if isinstance(w, bool) or not isinstance(w, int) or w < 0:
+            raise HarnessError(f"JudgeRules.operator_window_steps must be an integer >= 0, got {w!r}")
+
+    def as_dict(self) -> dict[str, Any]:
+        """For the run summary."""
+        d = asdict(self)
+        d["contact_sensors"] = list(self.contact_sensors)
+        return d
+
+    def held(self, barrier: int) -> bool:
+        """The barrier says the gripper holds an object."""
+        return barrier >= self.barrier_threshold
+
+    def wall_ahead_of(self, ir: Sequence[int]) -> bool:
+        """A wide object (a wall) ahead: ``wall_ahead_count`` of s0..s5 at or above ``wall_ahead``."""
+        return sum(1 for v in ir[:6] if v >= self.wall_ahead) >= self.wall_ahead_count
+
+    def at_wall_for_release(self, ir: Sequence[int]) -> bool:
+        """The body nearly touches the wall ahead, so the gripper head is past it."""
+        return min(ir[2], ir[3]) >= self.release_front
+
+
+@dataclass(frozen=True)
+class JudgedEvent:
+    """An event the judge counted, and the procedure it belongs to (None: outside any procedure)."""
+
+    kind: str
+    procedure: Optional[int] = None
+
+
+class SensorJudge:
+    """``--judge sensors``: events from the barrier and the IR sensors only (see the module docstring)."""
+
+    name = "sensors"
+
+    def __init__(self, rules: Optional[JudgeRules] = None) -> None:
+        self.rules = rules if rules is not None else JudgeRules()
+        self._in_contact = False
+        self._pending_pickup: Optional[int] = None
+        self._pickup_wall: dict[int, bool] = {}
+        self._release_outcome: dict[int, str] = {}
+
+    # -- epochs ---------------------------------------------------------------------------------------
+    def start_epoch(self, epoch: int) -> None:
+        """A new epoch: contact state and pending outcomes cleared."""
+        self._in_contact = False
+        self._pending_pickup = None
+        self._pickup_wall.clear()
+        self._release_outcome.clear()
+
+    def end_epoch(self, step: int, barrier: Optional[int]) -> list[JudgedEvent]:
+        """Settle what is still pending at the end of an epoch (``barrier``: one last reading, or None)."""
+        out: list[JudgedEvent] = []
+        if self._pending_pickup is not None and barrier is not None:
+            out += self._pickup_outcome(barrier)
+        self._pending_pickup = None
+        return out
+
+    # -- every cycle ----------------------------------------------------------------------------------
+    def on_reading(self, step: int, ir: Optional[Sequence[int]], barrier: Optional[int]) -> list[JudgedEvent]:
+        """A cycle's readings (``ir`` None in procedure cycles, ``barrier`` None if it failed)."""
+        out: list[JudgedEvent] = []
+        if self._pending_pickup is not None and barrier is not None:
+            out += self._pickup_outcome(barrier)
+        if ir is not None:
+            r = self.rules
+            lit = max(ir[s] for s in r.contact_sensors)
+            if not self._in_contact and lit >= r.contact_on:
+                self._in_contact = True
+                out.append(JudgedEvent(WALL_CONTACT))
+            elif self._in_contact and lit < r.contact_off:
+                self._in_contact = False
+        return out
+
+    def on_keys(self, step: int, presses: int) -> list[JudgedEvent]:
+        """Key presses since the last cycle (ignored by the sensor judge)."""
+        return []
+
+    # -- procedures -----------------------------------------------------------------------------------
+    def on_pickup_start(self, proc: int, step: int, ir: Sequence[int]) -> list[JudgedEvent]:
+        """A pick-up procedure starts (the trigger cycle's IR)."""
+        self._pickup_wall[proc] = self.rules.wall_ahead_of(ir)
+        return [JudgedEvent(PICKUP_ATTEMPT, proc)]
+
+    def on_pickup_end(self, proc: int, step: int) -> list[JudgedEvent]:
+        """The procedure's last step ran; the outcome is read from the next barrier reading."""
+        self._pending_pickup = proc
+        return []
+
+    def _pickup_outcome(self, barrier: int) -> list[JudgedEvent]:
+        proc = self._pending_pickup
+        self._pending_pickup = None
+        if self.rules.held(barrier):
+            return [JudgedEvent(PICKUP_SUCCESS, proc)]
+        out = [JudgedEvent(PICKUP_NOTHING, proc)]
+        if proc is not None and self._pickup_wall.get(proc):
+            out.insert(0, JudgedEvent(WALL_GRASP, proc))
+        return out
+
+    def on_release_start(self, proc: int, step: int, ir: Sequence[int]) -> list[JudgedEvent]:
+        """A release procedure starts (the trigger cycle's IR decides the outcome for this judge)."""
+        self._release_outcome[proc] = RELEASE_OUTSIDE if self.rules.at_wall_for_release(ir) else RELEASE_INSIDE
+        return []
+
+    def on_release_drop(self, proc: int, step: int) -> list[JudgedEvent]:
+        """The fingers open: the object drops."""
+        return [JudgedEvent(self._release_outcome.pop(proc, RELEASE_INSIDE), proc)]
+
+    def on_release_end(self, proc: int, step: int) -> list[JudgedEvent]:
+        """The release procedure's last step ran."""
+        return []
+
+
+class OperatorJudge(SensorJudge):
+    """``--judge operator``: a key press marks a release outside; the rest as :class:`SensorJudge`."""
+
+    name = "operator"
+
+    def __init__(self, rules: Optional[JudgeRules] = None) -> None:
+        super().__init__(rules)
+        self._open: Optional[tuple[int, Optional[int]]] = None  # (procedure, last step of its window)
+        self.unattributed_keys = 0
+
+    def start_epoch(self, epoch: int) -> None:
+        super().start_epoch(epoch)
+        self._open = None
+
+    def end_epoch(self, step: int, barrier: Optional[int]) -> list[JudgedEvent]:
+        out = super().end_epoch(step, barrier)
+        return out + self._close_window()
+
+    def on_release_start(self, proc: int, step: int, ir: Sequence[int]) -> list[JudgedEvent]:
+        return []
+
+    def on_release_drop(self, proc: int, step: int) -> list[JudgedEvent]:
+        out = self._close_window()
+        self._open = (proc, None)
+        return out
+
+    def on_release_end(self, proc: int, step: int) -> list[JudgedEvent]:
+        if self._open is not None and self._open[0] == proc:
+            self._open = (proc, step + self.rules.operator_window_steps)
+        return []
+
+    def on_reading(self, step: int, ir: Optional[Sequence[int]], barrier: Optional[int]) -> list[JudgedEvent]:
+        out = super().on_reading(step, ir, barrier)
+        if self._open is not None and self._open[1] is not None and step > self._open[1]:
+            out += self._close_window()
+        return out
+
+    def on_keys(self, step: int, presses: int) -> list[JudgedEvent]:
+        if presses <= 0:
+            return []
+        if self._open is None:
+            self.unattributed_keys += presses
+            return []
+        proc = self._open[0]
+        self._open = None
+        self.unattributed_keys += presses - 1
+        return [JudgedEvent(RELEASE_OUTSIDE, proc)]
+
+    def _close_window(self) -> list[JudgedEvent]:
+        if self._open is None:
+            return []
+        proc = self._open[0]
+        self._open = None
+        return [JudgedEvent(RELEASE_INSIDE, proc)]
+
+
+def make_judge(name: str, rules: Optional[JudgeRules] = None) -> SensorJudge:
+    """``"sensors"`` or ``"operator"``."""
+    if name == "sensors":
+        return SensorJudge(rules)
+    if name == "operator":
+        return OperatorJudge(rules)
+    raise HarnessError(f"--judge must be 'sensors' or 'operator', got {name!r}")
+
+
+# ------------------------------------------------------------------------------------------ key sources
+
+
+class KeySource(Protocol):
+    """Where the operator's key presses come from."""
+
+    def poll(self) -> int:
+        """Key presses since the last call (never blocks)."""
+        ...
+
+    def close(self) -> None:
+        """Stop listening (restore the terminal)."""
+        ...
+
+
+class NoKeys:
+    """No operator (the sensor judge)."""
+
+    def poll(self) -> int:
+        return 0
+
+    def close(self) -> None:
+        pass
+
+
+class ScriptedKeys:
+    """Key presses from a function of the poll count (tests, replays): ``fn(i) -> presses``."""
+
+    def __init__(self, fn: Callable[[int], int]) -> None:
+        self.fn = fn
+        self.calls = 0
+
+    def poll(self) -> int:
+        n = int(self.fn(self.calls))
+        self.calls += 1
+        return max(0, n)
+
+    def close(self) -> None:
+        pass
+
+
+class TerminalKeys:
+    """Key presses on the controlling terminal (stdin in cbreak mode, read without blocking).
+
+    Raises :class:`HarnessError` when stdin is not a terminal (``--judge operator`` needs one).
+    """
+
+    def __init__(self, stream: Any = None) -> None:
+        self.stream = stream if stream is not None else sys.stdin
+        try:
+            self.fd = self.stream.fileno()
+        except (AttributeError, OSError, ValueError):
+            raise HarnessError("--judge operator needs a terminal on stdin to read key presses") from None
+        if not os.isatty(self.fd):
+            raise HarnessError("--judge operator needs a terminal on stdin to read key presses")
+        import termios
+        import tty
+
+        self._termios = termios
+        self._saved = termios.tcgetattr(self.fd)
+        tty.setcbreak(self.fd)
+
+    def poll(self) -> int:
+        n = 0
+        while select.select([self.fd], [], [], 0)[0]:
+            data = os.read(self.fd, 64)
+            if not data:
+                break
+            n += len(data)
+        return n
+
+    def suspend(self) -> None:
+        """Give the terminal back (for a prompt that waits for Enter)."""
+        self._termios.tcsetattr(self.fd, self._termios.TCSADRAIN, self._saved)
+
+    def resume(self) -> None:
+        """Take it again after a prompt."""
+        import tty
+
+        self.poll()
+        tty.setcbreak(self.fd)
+
+    def close(self) -> None:
+        try:
+            self._termios.tcsetattr(self.fd, self._termios.TCSADRAIN, self._saved)
+        except Exception:  # noqa: BLE001 - restoring a terminal must never raise over the run's result
+            pass
+
+
+# ------------------------------------------------------------------------------------------ ground truth
+
+
+class TruthRecorder:
+    """The mock supervisor's event log, read incrementally (``poll``) beside the judge."""
+
+    def __init__(self, supervisor: Any) -> None:
+        self.supervisor = supervisor
+        self.index = len(supervisor.events(0))
+
+    def skip(self) -> None:
+        """Forget events so far (the harness's own housekeeping between epochs)."""
+        self.index += len(self.supervisor.events(self.index))
+
+    def poll(self) -> list[dict]:
+        """Events since the last poll (each a dict with ``t``, ``kind``, pose...)."""
+        new = self.supervisor.events(self.index)
+        self.index += len(new)
+        return [e for e in new if e.get("kind") in EVENT_KINDS]
+
+    def object_state(self) -> dict:
+        return self.supervisor.object_state()
+
+    def pose(self) -> dict:
+        return self.supervisor.pose()
+
+
+# ------------------------------------------------------------------------------------------ accuracy
+
+
+@dataclass
+class ProcedureRecord:
+    """One pick-up or release on the robot, with the judge's and (mock) the truth's outcome."""
+
+    id: int
+    kind: str  # "pickup" or "release"
+    epoch: int
+    start_step: int
+    end_step: Optional[int] = None
+    judged: Optional[str] = None
+    judged_wall_grasp: bool = False
+    truth: list[str] = field(default_factory=list)
+
+    def truth_outcome(self) -> Optional[str]:
+        """The truth's outcome event of this procedure (None: the mock saw none)."""
+        wanted = (PICKUP_SUCCESS, PICKUP_NOTHING) if self.kind == "pickup" else (RELEASE_OUTSIDE, RELEASE_INSIDE)
+        for kind in self.truth:
+            if kind in wanted:
+                return kind
+        return None
+
+    def as_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["truth_outcome"] = self.truth_outcome()
+        return d
+
+
+def _share(correct: int, total: int) -> Optional[float]:
+    return round(correct / total, 4) if total else None
+
+
+def judge_accuracy(procedures: Iterable[ProcedureRecord], judge_counts: Mapping[str, int],
+                   truth_counts: Mapping[str, int]) -> dict[str, Any]:
+    """How well the judge matched the mock's ground truth.
+
+    Per procedure (matched by the harness; procedures cut by the end of an epoch left out): the pick-up
+    outcome (success / nothing), the wall grasp flag and the release outcome (outside / inside); per event
+    kind: the judge's and the truth's counts.
+    """
+    done = [p for p in procedures if p.end_step is not None]  # a procedure cut by the epoch's end is not judged
+    pick = [p for p in done if p.kind == "pickup"]
+    rel = [p for p in done if p.kind == "release"]
+    pick_ok = sum(1 for p in pick if p.judged is not None and p.judged == p.truth_outcome())
+    wall_ok = sum(1 for p in pick if p.judged_wall_grasp == (WALL_GRASP in p.truth))
+    rel_ok = sum(1 for p in rel if p.judged is not None and p.judged == p.truth_outcome())
+    confusion: Counter[str] = Counter(f"{p.judged}->{p.truth_outcome()}" for p in rel)
+    counts = {k: {"judge": int(judge_counts.get(k, 0)), "truth": int(truth_counts.get(k, 0))} for k in EVENT_KINDS}
+    return {
+        "pickup_outcome": {"correct": pick_ok, "total": len(pick), "share": _share(pick_ok, len(pick))},
+        "wall_grasp": {"correct": wall_ok, "total": len(pick), "share": _share(wall_ok, len(pick))},
+        "release_outcome": {"correct": rel_ok, "total": len(rel), "share": _share(rel_ok, len(rel)),
+                            "judged->truth": dict(sorted(confusion.items()))},
+        "counts": counts,
+        "note": "target_displaced is not observable from the robot; the judge never counts it",
+    }

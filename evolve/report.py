@@ -1,0 +1,245 @@
+"""The report of a run: fitness and component curves, and the paper's test of the best individuals.
+
+Section 5 of the paper tests "the best individual of the last generation" of each of the 10 runs for
+one life of 5 epochs x 500 steps and reports, on average: 6.6 objects released outside the arena, 2 %
+failed grasps, 10 % releases inside the arena, no wall grasps, crashes very infrequent. :func:`test_best`
+runs the same test in the simulator (on the run's own tables and world, checked by sha256), and
+:func:`write_report` writes the curves (PNG) and the table (Markdown) beside each other.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional, Sequence, Union
+
+import numpy as np
+
+from evolve.errors import EvolveError
+from evolve.fitness import COMPONENTS
+from evolve.genome import Genome, load_genome
+from evolve.io import atomic_write_text, ensure_dir
+from evolve.run import Run, read_stats
+
+__all__ = ["PAPER", "METRICS", "Report", "ReplicateTest", "test_best", "summarise", "write_report", "markdown_table"]
+
+PathLike = Union[str, Path]
+
+METRICS: tuple[tuple[str, str], ...] = (
+    ("released_outside", "objects released outside"),
+    ("failed_grasps_pct", "failed grasps (% of attempts)"),
+    ("released_inside_pct", "releases inside (% of releases)"),
+    ("wall_grasps", "wall grasps"),
+    ("wall_contacts", "wall contacts"),
+)
+"""(key, label) of the test's figures, per life of epochs x steps."""
+
+PAPER: dict[str, Optional[float]] = {
+    "released_outside": 6.6,
+    "failed_grasps_pct": 2.0,
+    "released_inside_pct": 10.0,
+    "wall_grasps": 0.0,
+    "wall_contacts": None,  # "very unfrequently"; no figure
+}
+"""Nolfi & Parisi, section 5: averages over the best individuals of their 10 runs (5 x 500 steps)."""
+
+
+@dataclass(frozen=True)
+class ReplicateTest:
+    """The test of one replicate's best individual (figures per life of ``epochs x steps``)."""
+
+    replicate: int
+    generation: int
+    fitness: float
+    events: dict[str, float]
+
+    def metric(self, key: str) -> float:
+        """One of :data:`METRICS` (NaN for a ratio with nothing to divide)."""
+        e = self.events
+        if key == "released_outside":
+            return e["release_outside"]
+        if key == "failed_grasps_pct":
+            return 100.0 * e["pickup_nothing"] / e["pickup_attempt"] if e["pickup_attempt"] else math.nan
+        if key == "released_inside_pct":
+            n = e["release_inside"] + e["release_outside"]
+            return 100.0 * e["release_inside"] / n if n else math.nan
+        if key == "wall_grasps":
+            return e["wall_grasp"]
+        if key == "wall_contacts":
+            return e["wall_contact"]
+        raise EvolveError(f"unknown metric {key!r}")
+
+
+def test_best(run: Run, genomes: Sequence[Genome], *, seed: int = 0, epochs: int = 5, steps: int = 500,
+              trials: int = 1) -> list[ReplicateTest]:
+    """Test each genome in the run's simulator: ``trials`` lives of ``epochs x steps``, events averaged per life.
+
+    Life t of every genome uses simulator seed ``seed + t`` (all genomes meet the same starting positions).
+    """
+    from simulator import Simulator
+
+    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
+        raise EvolveError(f"trials must be a positive integer, got {trials!r}")
+    sim = Simulator(run.spec.tables.tables, run.spec.world.world, n_robots=1)
+    weights = np.stack([g.weights for g in genomes])
+    totals: dict[str, np.ndarray] = {}
+    for t in range(trials):
+        res = sim.evaluate(weights, epochs=epochs, steps=steps, seed=seed + t,
+                           stream_ids=np.zeros(len(genomes), dtype=np.int64))
+        for k, v in res.totals().items():
+            totals[k] = totals.get(k, 0.0) + v.astype(np.float64)
+    out = []
+    for i, g in enumerate(genomes):
+        prov = g.provenance
+        out.append(ReplicateTest(replicate=int(prov.get("replicate", i)), generation=int(prov.get("generation", -1)),
+                                 fitness=float(prov.get("fitness", math.nan)),
+                                 events={k: float(v[i]) / trials for k, v in totals.items()}))
+    return out
+
+
+def summarise(tests: Sequence[ReplicateTest]) -> dict[str, tuple[float, float, float]]:
+    """Metric -> (mean, min, max) over the replicates (ratios: over those where they are defined)."""
+    out = {}
+    for key, _ in METRICS:
+        vals = np.array([t.metric(key) for t in tests], dtype=float)
+        vals = vals[np.isfinite(vals)]
+        out[key] = (float(vals.mean()), float(vals.min()), float(vals.max())) if vals.size else (math.nan,) * 3
+    return out
+
+
+def _num(v: Optional[float], pct: bool = False) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "n/a"
+    return f"{v:.1f}" + (" %" if pct else "")
+
+
+def markdown_table(tests: Sequence[ReplicateTest], summary: dict[str, tuple[float, float, float]], *,
+                   epochs: int, steps: int) -> str:
+    """The test table: one row per replicate, then mean, range and the paper's figures."""
+    head = ["replicate", "generation", "fitness"] + [label for _, label in METRICS]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for t in tests:
+        cells = [f"rep{t.replicate:02d}", str(t.generation), f"{t.fitness:.2f}"]
+        cells += [_num(t.metric(k), k.endswith("pct")) for k, _ in METRICS]
+        lines.append("| " + " | ".join(cells) + " |")
+    lines.append("| **mean** | | | " + " | ".join(_num(summary[k][0], k.endswith("pct")) for k, _ in METRICS) + " |")
+    lines.append("| range | | | " + " | ".join(
+        f"{_num(summary[k][1])} - {_num(summary[k][2])}" for k, _ in METRICS) + " |")
+    paper = [_num(PAPER[k], k.endswith("pct")) if PAPER[k] is not None else "\"very unfrequent\"" for k, _ in METRICS]
+    lines.append("| paper (mean of 10) | 299 | | " + " | ".join(paper) + " |")
+    return "\n".join(lines) + f"\n\nPer life of {epochs} epochs x {steps} steps.\n"
+
+
+def _curves(stats: list[dict[str, np.ndarray]], out: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    written = []
+    n = min(len(s["generation"]) for s in stats)
+    gens = np.arange(n)
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    for k, s in enumerate(stats):
+        ax.plot(s["generation"], s["best"], color="tab:blue", alpha=0.25, lw=0.8, label="best (each replicate)" if k == 0 else None)
+        ax.plot(s["generation"], s["mean"], color="tab:orange", alpha=0.25, lw=0.8, label="mean (each replicate)" if k == 0 else None)
+    if n:
+        best = np.stack([s["best"][:n] for s in stats])
+        mean = np.stack([s["mean"][:n] for s in stats])
+        ax.plot(gens, best.mean(axis=0), color="tab:blue", lw=2, label="best, pooled mean")
+        ax.plot(gens, mean.mean(axis=0), color="tab:orange", lw=2, label="mean, pooled mean")
+    ax.set_xlabel("generation")
+    ax.set_ylabel("fitness")
+    ax.set_title(f"Fitness ({len(stats)} replicates)")
+    ax.legend(loc="upper left", fontsize="small")
+    fig.tight_layout()
+    path = out / "fitness.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    written.append(path)
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
+    for c in COMPONENTS:
+        if n:
+            best = np.stack([s[f"best_{c}"][:n] for s in stats]).mean(axis=0)
+            mean = np.stack([s[f"mean_{c}"][:n] for s in stats]).mean(axis=0)
+            axes[0].plot(gens, best, lw=1.5, label=c)
+            axes[1].plot(gens, mean, lw=1.5, label=c)
+    axes[0].set_title("best individual: weighted components (pooled mean)")
+    axes[1].set_title("population mean: weighted components (pooled mean)")
+    for ax in axes:
+        ax.set_xlabel("generation")
+        ax.set_ylabel("weight x measure")
+        ax.legend(loc="upper left", fontsize="small")
+    fig.tight_layout()
+    path = out / "components.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    written.append(path)
+
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    for k, s in enumerate(stats):
+        ax.plot(s["generation"], s["best_release_outside"], lw=0.8, alpha=0.6)
+    if n:
+        ax.plot(gens, np.stack([s["best_release_outside"][:n] for s in stats]).mean(axis=0), color="k", lw=2,
+                label="pooled mean")
+        ax.legend(loc="upper left", fontsize="small")
+    ax.set_xlabel("generation")
+    ax.set_ylabel("objects released outside (best individual, one life)")
+    ax.set_title("Objects released outside during evolution")
+    fig.tight_layout()
+    path = out / "released.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    written.append(path)
+    return written
+
+
+@dataclass(frozen=True)
+class Report:
+    """What :func:`write_report` produced."""
+
+    tests: list[ReplicateTest]
+    summary: dict[str, tuple[float, float, float]]
+    markdown: Path
+    figures: list[Path]
+    unfinished: list[int]
+
+
+def write_report(run_dir: PathLike, out: PathLike, *, tables: Optional[PathLike] = None, seed: int = 0,
+                 epochs: int = 5, steps: int = 500, trials: int = 1) -> Report:
+    """Curves and the test table of a run (see the module docstring); returns what was written."""
+    run = Run.open(run_dir, tables=tables)
+    out = ensure_dir(out)
+    stats, genomes, unfinished = [], [], []
+    for r in range(run.spec.replicates):
+        folder = run.replicate_dir(r)
+        if not (folder / "best.json").exists():
+            raise EvolveError(f"{folder}: no best.json yet (the replicate has not finished a generation)")
+        s = read_stats(folder / "stats.csv")
+        stats.append(s)
+        genomes.append(load_genome(folder / "best.json"))
+        if len(s["generation"]) < run.spec.ga.generations:
+            unfinished.append(r)
+    tests = test_best(run, genomes, seed=seed, epochs=epochs, steps=steps, trials=trials)
+    summary = summarise(tests)
+    figures = _curves(stats, out)
+    md = [f"# Report of run `{run.spec.name or Path(run_dir).name}`", "",
+          f"Seed {run.spec.seed}, {run.spec.replicates} replicates x {run.spec.ga.generations} generations, "
+          f"population {run.spec.ga.population}, mutation rate {run.spec.ga.mutation_rate:g}, "
+          f"elitism {'on' if run.spec.ga.elitism else 'off'}.", "",
+          f"Tables: {run.spec.tables.description} (sha256 {run.spec.tables.sha256[:16]}...). "
+          f"World: {run.spec.world.world.name}.", "",
+          "Fitness weights: " + ", ".join(f"{k} {v:g}" for k, v in run.spec.fitness.to_dict().items()) + ".", ""]
+    if unfinished:
+        md += [f"**Unfinished replicates** (best of their latest generation tested): "
+               + ", ".join(f"rep{r:02d}" for r in unfinished), ""]
+    md += ["## Test of the best individual of the last generation", "",
+           f"Simulator seed {seed}" + (f" .. {seed + trials - 1} ({trials} lives, averaged)" if trials > 1 else "")
+           + "; the same starting positions for every replicate.", "",
+           markdown_table(tests, summary, epochs=epochs, steps=steps), "## Curves", ""]
+    md += [f"![{p.stem}]({p.name})" for p in figures]
+    path = atomic_write_text(out / "report.md", "\n".join(md) + "\n")
+    return Report(tests=tests, summary=summary, markdown=path, figures=figures, unfinished=unfinished)
+

@@ -1,0 +1,449 @@
+"""A run: several replicates of the GA, their files, checkpoints and resumption.
+
+Layout of a run folder (docs/evolution.md, "Run folder")::
+
+    RUN_DIR/run.json                  the manifest: seed, replicates, GA and fitness settings, tables
+                                      (folder and sha256 of each file), world (data and sha256), date, command
+    RUN_DIR/rep00/stats.csv           one row per generation (columns :data:`STATS_COLUMNS`)
+    RUN_DIR/rep00/genomes/gen0000.json  the best individual of each generation (genome.json format)
+    RUN_DIR/rep00/best.json           the best individual of the latest generation (the last one, once done)
+    RUN_DIR/rep00/checkpoint.json     the population of the next generation and the generator state
+
+Per generation of a replicate, the files are written in this order: the genome, best.json, the stats
+row, then the checkpoint (atomically: temporary file + rename). A run killed at any point resumes from
+the last checkpoint; the rows and genomes of later generations are rewritten identically, so the folder
+ends up byte-identical to an uninterrupted run's (a test checks it).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable, Mapping, Optional, Union
+
+import numpy as np
+
+from evolve import ga
+from evolve.config import FitnessWeights, GAConfig
+from evolve.errors import CheckpointError, EvolveError
+from evolve.evaluator import Evaluator
+from evolve.fitness import COMPONENTS, PENALTIES, Fitness, score
+from evolve.genome import N_PARAMETERS, Genome, decode_genes, load_genome
+from evolve.io import atomic_write_json, atomic_write_text, ensure_dir, read_json
+from evolve.sources import TableSource, WorldSource, reload_tables, world_from_record
+
+__all__ = [
+    "RUN_FORMAT",
+    "RUN_VERSION",
+    "CHECKPOINT_FORMAT",
+    "CHECKPOINT_VERSION",
+    "STATS_COLUMNS",
+    "RunSpec",
+    "GenerationReport",
+    "Run",
+    "replicate_name",
+    "read_stats",
+]
+
+RUN_FORMAT = "khepera-hil run"
+RUN_VERSION = 1
+CHECKPOINT_FORMAT = "khepera-hil checkpoint"
+CHECKPOINT_VERSION = 1
+PathLike = Union[str, Path]
+
+_PARTS = COMPONENTS + PENALTIES
+_EVENTS = ("pickup_attempt", "pickup_success", "pickup_nothing", "wall_grasp", "release_outside",
+           "release_inside", "wall_contact", "target_displaced")
+STATS_COLUMNS: tuple[str, ...] = (
+    ("generation", "evaluation_seed", "best", "mean", "std", "median", "worst", "best_index")
+    + tuple(f"best_{p}" for p in _PARTS)
+    + tuple(f"mean_{p}" for p in _PARTS)
+    + tuple(f"best_{e}" for e in _EVENTS)
+)
+"""Columns of stats.csv: fitness statistics, the best individual's contributions (weight x measure),
+the population's mean contributions, and the best individual's event counts over its life."""
+
+
+def replicate_name(r: int) -> str:
+    """The folder of replicate r: ``rep00``, ``rep01``, ..."""
+    return f"rep{r:02d}"
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    return repr(float(value))
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """What a run is: everything that determines its results, plus when and how it was started."""
+
+    seed: int
+    replicates: int
+    ga: GAConfig
+    fitness: FitnessWeights
+    tables: TableSource
+    world: WorldSource
+    date: str = ""
+    command: str = ""
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise EvolveError(f"seed must be a non-negative integer, got {self.seed!r}")
+        if isinstance(self.replicates, bool) or not isinstance(self.replicates, int) or not 1 <= self.replicates <= 100:
+            raise EvolveError(f"replicates must be an integer 1..100, got {self.replicates!r}")
+        if not isinstance(self.ga, GAConfig) or not isinstance(self.fitness, FitnessWeights):
+            raise EvolveError("RunSpec needs a GAConfig and FitnessWeights")
+
+    @property
+    def fingerprint(self) -> str:
+        """SHA-256 of what determines the results (seed, settings, tables, world), not date or command."""
+        data = {"seed": self.seed, "ga": self.ga.to_dict(), "fitness": self.fitness.to_dict(),
+                "tables": self.tables.sha256, "world": self.world.json}
+        return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
+
+    def manifest(self) -> dict[str, Any]:
+        """The run.json object."""
+        from evolve import __version__
+
+        return {
+            "format": RUN_FORMAT,
+            "format_version": RUN_VERSION,
+            "name": self.name,
+            "seed": self.seed,
+            "replicates": self.replicates,
+            "replicate_seeds": "replicate r uses numpy PCG64(SeedSequence(seed).spawn(r + 1)[r])",
+            "ga": self.ga.to_dict(),
+            "fitness": self.fitness.to_dict(),
+            "tables": self.tables.to_dict(),
+            "world": self.world.to_dict(),
+            "date": self.date,
+            "command": self.command,
+            "toolkit": f"khepera-hil {__version__}",
+            "fingerprint": self.fingerprint,
+        }
+
+
+@dataclass(frozen=True)
+class GenerationReport:
+    """What one finished generation of one replicate tells the progress display."""
+
+    replicate: int
+    generation: int
+    generations: int
+    evaluation_seed: int
+    best: float
+    mean: float
+    std: float
+    contributions: dict[str, float]
+    events: dict[str, int]
+    elapsed_s: float
+    done_generations: int
+    total_generations: int
+
+    @property
+    def generations_per_s(self) -> float:
+        """Generations (all replicates together) finished per second in this session."""
+        return self.done_generations / self.elapsed_s if self.elapsed_s > 0 else math.nan
+
+
+@dataclass
+class _Replicate:
+    index: int
+    folder: Path
+    population: ga.Population = field(repr=False)
+
+    @property
+    def stats(self) -> Path:
+        return self.folder / "stats.csv"
+
+    @property
+    def checkpoint(self) -> Path:
+        return self.folder / "checkpoint.json"
+
+    @property
+    def genomes(self) -> Path:
+        return self.folder / "genomes"
+
+
+class Run:
+    """A run folder and its spec. Make one with :meth:`create` or :meth:`open`; run it with :meth:`execute`."""
+
+    def __init__(self, directory: PathLike, spec: RunSpec) -> None:
+        self.directory = Path(directory)
+        self.spec = spec
+
+    # -- creation and opening -------------------------------------------------------------------------
+
+    @classmethod
+    def create(cls, directory: PathLike, spec: RunSpec) -> "Run":
+        """Start a new run in ``directory`` (created; it must not hold a run already)."""
+        directory = Path(directory)
+        if (directory / "run.json").exists():
+            raise EvolveError(f"{directory}: already holds a run (run.json); continue it with --resume or "
+                              "choose another --out")
+        if directory.exists() and not directory.is_dir():
+            raise EvolveError(f"{directory}: exists and is not a folder")
+        ensure_dir(directory)
+        if not spec.name:
+            spec = dataclasses.replace(spec, name=directory.name)
+        atomic_write_json(directory / "run.json", spec.manifest())
+        return cls(directory, spec)
+
+    @classmethod
+    def open(cls, directory: PathLike, tables: Optional[PathLike] = None) -> "Run":
+        """An existing run (to resume or report), with its tables checked against run.json's sha256."""
+        directory = Path(directory)
+        if not directory.is_dir():
+            raise EvolveError(f"{directory}: run folder not found")
+        path = directory / "run.json"
+        data = read_json(path, "run manifest")
+        where = str(path)
+        if not isinstance(data, dict) or data.get("format") != RUN_FORMAT:
+            raise CheckpointError(f"{where}: not a khepera-hil run manifest")
+        if data.get("format_version") != RUN_VERSION:
+            raise CheckpointError(f"{where}: format_version {data.get('format_version')!r} is not {RUN_VERSION}")
+        try:
+            cfg = GAConfig.from_dict(data.get("ga"), where=f"{where} ga")
+            fw = FitnessWeights.from_dict(data.get("fitness"), where=f"{where} fitness")
+        except EvolveError as exc:
+            raise CheckpointError(str(exc)) from None
+        source = reload_tables(data.get("tables"), tables, where)
+        world = world_from_record(data.get("world"), where)
+        try:
+            spec = RunSpec(seed=data.get("seed"), replicates=data.get("replicates"), ga=cfg, fitness=fw,
+                           tables=source, world=world, date=str(data.get("date", "")),
+                           command=str(data.get("command", "")), name=str(data.get("name", "")))
+        except EvolveError as exc:
+            raise CheckpointError(f"{where}: {exc}") from None
+        if data.get("fingerprint") != spec.fingerprint:
+            raise CheckpointError(f"{where}: fingerprint does not match its settings (edited by hand?)")
+        return cls(directory, spec)
+
+    # -- state ----------------------------------------------------------------------------------------
+
+    def replicate_dir(self, r: int) -> Path:
+        return self.directory / replicate_name(r)
+
+    def _load_checkpoint(self, r: int) -> ga.Population:
+        path = self.replicate_dir(r) / "checkpoint.json"
+        cfg = self.spec.ga
+        if not path.exists():
+            return ga.Population.start(cfg, self.spec.seed, r)
+        data = read_json(path, "checkpoint")
+        where = str(path)
+        if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT \
+                or data.get("format_version") != CHECKPOINT_VERSION:
+            raise CheckpointError(f"{where}: corrupt checkpoint (not a {CHECKPOINT_FORMAT} v{CHECKPOINT_VERSION})")
+        if data.get("replicate") != r or data.get("fingerprint") != self.spec.fingerprint:
+            raise CheckpointError(f"{where}: checkpoint of another run or replicate")
+        g = data.get("generation")
+        if isinstance(g, bool) or not isinstance(g, int) or not 0 <= g <= cfg.generations:
+            raise CheckpointError(f"{where}: corrupt checkpoint (generation {g!r} not in 0..{cfg.generations})")
+        genes = data.get("genes")
+        try:
+            arr = np.array(genes, dtype=np.int64)
+        except (TypeError, ValueError):
+            raise CheckpointError(f"{where}: corrupt checkpoint (genes are not integers)") from None
+        if arr.shape != (cfg.population, N_PARAMETERS) or arr.min() < 0 or arr.max() > 255:
+            raise CheckpointError(f"{where}: corrupt checkpoint (genes must be {cfg.population} x {N_PARAMETERS} "
+                                  f"integers 0..255, got shape {arr.shape})")
+        rng = ga.generator_from_state(data.get("rng"), where)
+        return ga.Population(generation=g, genes=arr.astype(np.uint8), rng=rng)
+
+    def _write_checkpoint(self, rep: _Replicate) -> None:
+        pop = rep.population
+        head = {
+            "format": CHECKPOINT_FORMAT,
+            "format_version": CHECKPOINT_VERSION,
+            "replicate": rep.index,
+            "fingerprint": self.spec.fingerprint,
+            "generation": pop.generation,
+            "finished": pop.generation >= self.spec.ga.generations,
+            "rng": ga.generator_state(pop.rng),
+        }
+        text = json.dumps(head, indent=2)[:-2]  # without the closing "\n}"; the genes follow, one row a line
+        rows = ",\n".join("    " + json.dumps(row) for row in pop.genes.astype(int).tolist())
+        atomic_write_text(rep.checkpoint, f'{text},\n  "genes": [\n{rows}\n  ]\n}}\n')
+
+    def _planned_stats(self, rep: _Replicate) -> Optional[str]:
+        """The stats.csv a (re)start needs: the header and the rows already checkpointed; None = keep as is.
+
+        Only reads (so that every replicate is checked before any file is touched).
+        """
+        header = ",".join(STATS_COLUMNS) + "\n"
+        g = rep.population.generation
+        if not rep.stats.exists():
+            if g > 0:
+                raise CheckpointError(f"{rep.stats}: missing, but the checkpoint is at generation {g}")
+            return header
+        try:
+            lines = rep.stats.read_text(encoding="utf-8").splitlines(keepends=True)
+        except (OSError, UnicodeDecodeError) as exc:
+            raise CheckpointError(f"{rep.stats}: cannot read ({exc})") from None
+        if not lines or lines[0] != header:
+            raise CheckpointError(f"{rep.stats}: corrupt statistics file (unexpected header)")
+        rows = lines[1:]
+        complete = [ln for ln in rows[:g] if ln.endswith("\n")]
+        if len(complete) < g:
+            raise CheckpointError(f"{rep.stats}: {len(complete)} complete rows, but the checkpoint is at generation {g}")
+        for k, ln in enumerate(complete):
+            if not ln.startswith(f"{k},"):
+                raise CheckpointError(f"{rep.stats}: corrupt statistics file (row {k + 1} is not generation {k})")
+        return None if len(rows) == g else header + "".join(complete)
+
+    def replicates_state(self) -> list[int]:
+        """The generation each replicate's checkpoint has reached (0 = not started)."""
+        return [self._load_checkpoint(r).generation for r in range(self.spec.replicates)]
+
+    # -- running --------------------------------------------------------------------------------------
+
+    def execute(self, evaluator: Evaluator, progress: Optional[Callable[[GenerationReport], None]] = None) -> list[Genome]:
+        """Run (or finish) every replicate; returns the best genome of each replicate's last generation.
+
+        All checkpoints are validated before anything is written, so a corrupt one loses nothing.
+        """
+        spec, cfg = self.spec, self.spec.ga
+        pops = [self._load_checkpoint(r) for r in range(spec.replicates)]
+        reps = [_Replicate(r, self.replicate_dir(r), pops[r]) for r in range(spec.replicates)]
+        plans = [self._planned_stats(rep) for rep in reps]  # everything checked before anything is written
+        for rep, plan in zip(reps, plans):
+            ensure_dir(rep.genomes)
+            if plan is not None:
+                atomic_write_text(rep.stats, plan)
+        ids = ga.stream_ids(cfg)
+        total = cfg.generations * spec.replicates
+        done = sum(rep.population.generation for rep in reps)
+        start_done = done
+        t0 = time.monotonic()
+        pending: dict[Any, tuple[_Replicate, int]] = {}
+
+        def launch(rep: _Replicate) -> None:
+            seed = ga.evaluation_seed(rep.population.rng)
+            weights = decode_genes(rep.population.genes, cfg.weight_range)
+            pending[evaluator.submit(weights, seed, ids)] = (rep, seed)
+
+        try:
+            for rep in reps:
+                if rep.population.generation < cfg.generations:
+                    launch(rep)
+            while pending:
+                finished = evaluator.wait_first(list(pending))
+                for fut in sorted(finished, key=lambda f: pending[f][0].index):
+                    rep, seed = pending.pop(fut)
+                    result = fut.result()
+                    fit = score(result, spec.fitness)
+                    report_data = self._advance(rep, seed, result, fit)
+                    done += 1
+                    if progress is not None:
+                        progress(GenerationReport(**report_data, elapsed_s=time.monotonic() - t0,
+                                                  done_generations=done - start_done, total_generations=total))
+                    if rep.population.generation < cfg.generations:
+                        launch(rep)
+        finally:
+            for fut in pending:
+                fut.cancel()
+        return [load_genome(rep.folder / "best.json") for rep in reps]
+
+    def _advance(self, rep: _Replicate, seed: int, result: Any, fit: Fitness) -> dict[str, Any]:
+        spec, cfg = self.spec, self.spec.ga
+        pop = rep.population
+        g = pop.generation
+        order = ga.ranking(fit.total)
+        b = int(order[0])
+        totals = result.totals()
+        events = {e: int(totals[e][b]) for e in _EVENTS}
+        contrib = {p: float(fit.contributions[p][b]) for p in _PARTS}
+        genome = self._genome(pop.genes[b], rep.index, g, seed, float(fit.total[b]), contrib,
+                              {m: float(v[b]) for m, v in fit.measures.items()}, events)
+        genome.save(rep.genomes / f"gen{g:04d}.json")
+        genome.save(rep.folder / "best.json")
+        f = fit.total
+        row = [g, seed, f[b], f.mean(), f.std(), np.median(f), f.min(), b]
+        row += [contrib[p] for p in _PARTS]
+        row += [fit.contributions[p].mean() for p in _PARTS]
+        row += [events[e] for e in _EVENTS]
+        self._append(rep.stats, ",".join(_fmt(v) for v in row) + "\n")
+        pop.genes = ga.reproduce(pop.genes, fit.total, pop.rng, cfg)
+        pop.generation = g + 1
+        self._write_checkpoint(rep)
+        return {"replicate": rep.index, "generation": g, "generations": cfg.generations, "evaluation_seed": seed,
+                "best": float(f[b]), "mean": float(f.mean()), "std": float(f.std()), "contributions": contrib,
+                "events": events}
+
+    @staticmethod
+    def _append(path: Path, line: str) -> None:
+        import os
+
+        try:
+            with open(path, "a", encoding="utf-8", newline="\n") as fh:
+                fh.write(line)
+                fh.flush()
+                os.fsync(fh.fileno())
+        except OSError as exc:
+            raise EvolveError(f"{path}: cannot write ({exc.strerror or exc})") from None
+
+    def _genome(self, genes: np.ndarray, r: int, g: int, seed: int, fitness: float, contrib: Mapping[str, float],
+                measures: Mapping[str, float], events: Mapping[str, int]) -> Genome:
+        spec = self.spec
+        motor = spec.tables.tables.motor
+        provenance = {
+            "run": spec.name,
+            "run_fingerprint": spec.fingerprint,
+            "seed": spec.seed,
+            "replicate": r,
+            "generation": g,
+            "evaluation_seed": seed,
+            "evaluation": {"epochs": spec.ga.epochs, "steps": spec.ga.steps, "seed_mode": spec.ga.seed_mode},
+            "fitness": fitness,
+            "components": dict(contrib),
+            "measures": dict(measures),
+            "events": dict(events),
+            "fitness_weights": spec.fitness.to_dict(),
+            "ga": spec.ga.to_dict(),
+            "tables": {"description": spec.tables.description, "kind": spec.tables.kind,
+                       "files": dict(spec.tables.files), "sha256": spec.tables.sha256},
+            "world": {"name": spec.world.world.name, "file": spec.world.file, "sha256": spec.world.sha256},
+            "date": spec.date,
+            "command": spec.command,
+        }
+        return Genome(genes=genes, weight_range=spec.ga.weight_range, threshold=spec.world.world.controller.threshold,
+                      speeds_left=tuple(float(v) for v in motor.speeds_left),
+                      speeds_right=tuple(float(v) for v in motor.speeds_right), provenance=provenance)
+
+
+def read_stats(path: PathLike) -> dict[str, np.ndarray]:
+    """A stats.csv as column name -> array (a malformed file is a :class:`CheckpointError`)."""
+    path = Path(path)
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except FileNotFoundError:
+        raise CheckpointError(f"{path}: statistics file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise CheckpointError(f"{path}: cannot read ({exc})") from None
+    if not lines or lines[0].split(",") != list(STATS_COLUMNS):
+        raise CheckpointError(f"{path}: not a stats.csv of this toolkit (unexpected header)")
+    rows: list[list[float]] = []
+    for k, line in enumerate(lines[1:], start=2):
+        parts = line.split(",")
+        if len(parts) != len(STATS_COLUMNS):
+            raise CheckpointError(f"{path}: line {k} has {len(parts)} fields, expected {len(STATS_COLUMNS)}")
+        try:
+            rows.append([float(p) for p in parts])
+        except ValueError:
+            raise CheckpointError(f"{path}: line {k} holds a non-number") from None
+    arr = np.array(rows, dtype=np.float64).reshape(len(rows), len(STATS_COLUMNS))
+    return {name: arr[:, j] for j, name in enumerate(STATS_COLUMNS)}
+
+
+def iter_replicates(directory: PathLike, replicates: int) -> Iterable[Path]:
+    """The replicate folders of a run."""
+    for r in range(replicates):
+        yield Path(directory) / replicate_name(r)

@@ -1,0 +1,374 @@
+"""``khepera download`` and ``khepera compare``: run an evolved controller on the robot (docs/harness.md).
+
+Thin: options are parsed here, the work is :mod:`evolve.harness` (loop, procedures), :mod:`evolve.judge`
+(scoring), :mod:`evolve.harness_placement`, :mod:`evolve.cyclelog` and :mod:`evolve.harness_compare`.
+The live display is here.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from pathlib import Path
+from typing import Annotated, Any, Optional
+
+import typer
+from rich.console import Group
+from rich.live import Live
+from rich.markup import escape
+from rich.table import Table
+
+from khepera_cli.common import (
+    BaudOption,
+    PortOption,
+    RetriesOption,
+    TimeoutOption,
+    TimeScaleOption,
+    cli_errors,
+    console,
+    err_console,
+    fail,
+    open_robot,
+)
+
+__all__ = ["download", "compare", "LiveDisplay", "PlainDisplay"]
+
+EpochsOption = Annotated[int, typer.Option("--epochs", help="Epochs (the paper: 5).")]
+StepsOption = Annotated[int, typer.Option("--steps", help="100 ms control steps per epoch (the paper: 500).")]
+JudgeOption = Annotated[
+    str,
+    typer.Option("--judge", help="Who scores on the robot: 'sensors' (barrier and IR) or 'operator' (a key press "
+                                 "marks a release outside)."),
+]
+NoPlacementOption = Annotated[
+    bool, typer.Option("--no-placement", help="Do not place the robot and target before each epoch; just go on.")
+]
+LogOption = Annotated[
+    Optional[Path],
+    typer.Option("--log", help="Cycle log CSV (a JSON summary is written beside it). Default: "
+                               "download-<genome>-<time>.csv here."),
+]
+SeedOption = Annotated[int, typer.Option("--seed", help="Seed of the start positions (the simulator's rule).")]
+TablesOption = Annotated[
+    Optional[Path],
+    typer.Option("--tables", help="Tables folder (CSV or .sam); default: the genome's provenance, else the "
+                                  "default tables."),
+]
+WorldOption = Annotated[Optional[Path], typer.Option("--world", help="World file; default: the genome's, else the paper's.")]
+CompareOption = Annotated[
+    bool, typer.Option("--compare-sim", help="Also run the genome in the simulator and print both event tables.")
+]
+
+
+# ------------------------------------------------------------------------------------------ displays
+
+
+def _fmt_s(v: Optional[float]) -> str:
+    if v is None:
+        return "-"
+    return f"{v * 1000:.1f} ms" if abs(v) < 0.01 else f"{v * 1000:.0f} ms"
+
+
+class PlainDisplay:
+    """No live table (not a terminal): a line per epoch and the warnings."""
+
+    def __init__(self, out: Optional[Any] = None) -> None:
+        self.out = out if out is not None else console
+
+    def epoch_started(self, epoch: int, pose: Any, placement: str) -> None:
+        self.out.print(f"epoch {epoch + 1}: {placement}", highlight=False, markup=False)
+
+    def cycle(self, record: Any, run: Any) -> None:
+        pass
+
+    def warn(self, message: str) -> None:
+        (err_console if self.out is console else self.out).print(f"[yellow]warning:[/yellow] {escape(message)}",
+                                                                 highlight=False)
+
+    def epoch_ended(self, epoch: int, run: Any) -> None:
+        e = run.per_epoch[-1]
+        judged = ", ".join(f"{k} {v}" for k, v in e["judge"].items() if v)
+        line = f"epoch {epoch + 1} done: {e['steps']} steps; judge: {judged or 'no events'}"
+        if e.get("truth") is not None:
+            truth = ", ".join(f"{k} {v}" for k, v in e["truth"].items() if v)
+            line += f"; mock truth: {truth or 'no events'}"
+        self.out.print(line, highlight=False, markup=False)
+
+    def prompt(self, text: str) -> str:
+        return self.out.input(text)
+
+    def close(self) -> None:
+        pass
+
+
+class LiveDisplay(PlainDisplay):
+    """A live rich table: epoch, step, sensors, outputs, events so far, cycle-time jitter and overruns.
+
+    Rebuilt at most every ``interval`` real seconds, so the display does not eat into the cycle.
+    """
+
+    def __init__(self, interval: float = 0.25, out: Optional[Any] = None) -> None:
+        super().__init__(out)
+        self.interval = interval
+        self._live: Optional[Live] = None
+        self._last = 0.0
+
+    def _start(self) -> None:
+        if self._live is None:
+            self._live = Live(console=self.out, refresh_per_second=4, transient=False)
+            self._live.start()
+
+    def _stop(self) -> None:
+        if self._live is not None:
+            self._live.stop()
+            self._live = None
+
+    def epoch_started(self, epoch: int, pose: Any, placement: str) -> None:
+        super().epoch_started(epoch, pose, placement)
+        self._start()
+
+    def cycle(self, record: Any, run: Any) -> None:
+        now = time.monotonic()
+        if self._live is None or now - self._last < self.interval:
+            return
+        self._last = now
+        self._live.update(self._render(record, run))
+
+    def warn(self, message: str) -> None:
+        if self._live is not None:
+            self._live.console.print(f"[yellow]warning:[/yellow] {escape(message)}", highlight=False)
+        else:
+            super().warn(message)
+
+    def epoch_ended(self, epoch: int, run: Any) -> None:
+        if self._live is not None and run.last_record is not None:
+            self._live.update(self._render(run.last_record, run))
+        self._stop()
+        super().epoch_ended(epoch, run)
+
+    def prompt(self, text: str) -> str:
+        live = self._live
+        self._stop()
+        try:
+            return self.out.input(text)
+        finally:
+            if live is not None:
+                self._start()
+
+    def close(self) -> None:
+        self._stop()
+
+    def _render(self, rec: Any, run: Any) -> Group:
+        cfg = run.config
+        head = Table.grid(padding=(0, 2))
+        head.add_row(f"[bold]epoch {rec.epoch + 1}/{cfg.epochs}[/bold]", f"step {rec.step + 1}/{cfg.steps}",
+                     f"phase {rec.phase}", f"judge: {run.judge.name}")
+        sensors = Table(title="sensors", show_edge=False)
+        for name in ("s0", "s1", "s2", "s3", "s4", "s5", "s6", "s7", "barrier"):
+            sensors.add_column(name, justify="right")
+        ir = [str(v) for v in rec.ir] if rec.ir is not None else ["-"] * 8
+        sensors.add_row(*ir, "-" if rec.barrier is None else f"{rec.barrier}{' held' if rec.holding else ''}")
+        outs = Table(title="network", show_edge=False)
+        for name in ("left", "right", "pick-up", "release", "speeds"):
+            outs.add_column(name, justify="right")
+        y = [f"{v:.2f}" for v in rec.outputs] if rec.outputs is not None else ["-"] * 4
+        sp = f"{rec.speeds[0]}, {rec.speeds[1]}" if rec.speeds is not None else "-"
+        outs.add_row(*y, sp)
+        events = Table(title="events so far", show_edge=False)
+        events.add_column("event")
+        events.add_column("judge", justify="right")
+        judge = run.totals("judge")
+        truth = run.totals("truth") if run.truth is not None else None
+        if truth is not None:
+            events.add_column("mock truth", justify="right")
+        for kind, n in judge.items():
+            row = [kind, str(n)]
+            if truth is not None:
+                row.append(str(truth[kind]))
+            events.add_row(*row)
+        recent = run.cycle_s[-200:]
+        jit = run.jitter_s[-200:]
+        timing = Table.grid(padding=(0, 2))
+        timing.add_row(
+            f"cycle {_fmt_s(rec.cycle_s)}",
+            f"median {_fmt_s(statistics.median(recent) if recent else None)}",
+            f"jitter median {_fmt_s(statistics.median(jit) if jit else None)}, max {_fmt_s(max(jit) if jit else None)}",
+            f"serial {_fmt_s(rec.serial_s)}",
+            f"[{'red' if run.overruns else 'green'}]overruns {run.overruns}[/]",
+        )
+        return Group(head, sensors, outs, events, timing)
+
+
+# ------------------------------------------------------------------------------------------ the commands
+
+
+def _summary_tables(summary: dict[str, Any]) -> Table:
+    t = Table(title=f"run: {summary['status']}")
+    t.add_column("event")
+    t.add_column("judge", justify="right")
+    truth = summary.get("truth_events")
+    if truth is not None:
+        t.add_column("mock truth", justify="right")
+    for kind, n in summary["judge_events"].items():
+        row = [kind, str(n)]
+        if truth is not None:
+            row.append(str(truth[kind]))
+        t.add_row(*row)
+    fit = summary["fitness"]
+    row = ["fitness", _fit(fit["judge"])]
+    if truth is not None:
+        row.append(_fit(fit["truth"]))
+    t.add_row(*row)
+    return t
+
+
+def _fit(f: Optional[dict]) -> str:
+    if not f or f.get("value") is None:
+        return "-"
+    return f"{f['value']:.4g}"
+
+
+def _num(v: Any) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def compare_table(rows: list[dict[str, Any]], with_truth: bool) -> Table:
+    """The side-by-side table of ``evolve.harness_compare.compare_rows``."""
+    t = Table(title="robot against simulation")
+    t.add_column("")
+    t.add_column("robot (judge)", justify="right")
+    if with_truth:
+        t.add_column("robot (mock truth)", justify="right")
+    t.add_column("simulation", justify="right")
+    t.add_column("robot / sim", justify="right")
+    for r in rows:
+        cells = [r["label"], _num(r["robot"])]
+        if with_truth:
+            cells.append(_num(r["truth"]))
+        cells += [_num(r["sim"]), _num(r["ratio"])]
+        t.add_row(*cells)
+    return t
+
+
+def _run(genome: Path, port: Optional[str], baud: int, timeout: float, retries: int, epochs: int, steps: int,
+         judge: str, time_scale: float, no_placement: bool, log: Optional[Path], seed: int,
+         compare_sim: bool, tables: Optional[Path], world: Optional[Path]) -> None:
+    from evolve.cyclelog import CycleLog
+    from evolve.harness import DownloadConfig, DownloadRun, quiet_link_warnings
+    from evolve.harness_compare import compare_rows, simulate
+    from evolve.harness_genome import load_harness_genome
+    from evolve.harness_placement import NoPlacement, PromptPlacer, SupervisorPlacer, find_supervisor
+    from evolve.harness_setup import default_log_path, resolve_tables, resolve_world
+    from evolve.judge import NoKeys, TerminalKeys
+
+    with cli_errors():
+        # everything is checked before the robot is touched
+        g = load_harness_genome(genome)
+        sim_tables, tables_note = resolve_tables(g, tables)
+        the_world, world_note = resolve_world(g, world)
+        config = DownloadConfig(epochs=epochs, steps=steps, seed=seed, judge=judge)
+        if time_scale <= 0:
+            raise fail(f"--time-scale must be > 0, got {time_scale}")
+        log_path = log if log is not None else default_log_path(g)
+        err_console.print(f"[dim]{escape(tables_note)}; {escape(world_note)}[/dim]", highlight=False)
+        keys = TerminalKeys() if judge == "operator" else NoKeys()
+        display = LiveDisplay() if console.is_terminal else PlainDisplay()
+        try:
+            # the driver's warnings about a safety stop on a dead line: the summary says it in one line instead
+            with quiet_link_warnings(), \
+                    open_robot(port, baud, timeout, retries, time_scale=time_scale, require_gripper=True) as robot:
+                sup = find_supervisor(robot)
+                if no_placement:
+                    placer: Any = NoPlacement()
+                elif sup is not None:
+                    placer = SupervisorPlacer(sup)
+                else:
+                    placer = PromptPlacer(the_world, prompt=display.prompt, say=lambda s: console.print(s, highlight=False, markup=False))
+                cycle_log = CycleLog(log_path)
+                context = {"port": robot.name, "baud": baud, "time_scale": time_scale,
+                           "clock": type(robot.link.clock).__name__, "tables_note": tables_note,
+                           "world_note": world_note}
+                run = DownloadRun(robot, g, sim_tables, the_world, config, cycle_log, placer=placer, supervisor=sup,
+                                  keys=keys, observer=display, context=context)
+                console.print(f"running {g.path} on {robot.name}: {epochs} x {steps} steps, judge {judge}, "
+                              f"placement by {placer.kind}; log {cycle_log.path}", highlight=False, markup=False)
+                summary = run.run()
+                close = getattr(sup, "close", None)
+                if callable(close) and not hasattr(robot.link.port, "supervisor"):
+                    close()
+        finally:
+            display.close()
+            keys.close()
+        console.print(_summary_tables(summary))
+        t = summary["timing"]
+        console.print(f"cycles: median {_fmt_s(t['cycle_median_s'])}, 99th percentile {_fmt_s(t['cycle_p99_s'])}, "
+                      f"{t['overruns']} overran {_fmt_s(t['period_s'])}; serial line {_fmt_s(t['serial_median_s'])} "
+                      f"median per cycle", highlight=False)
+        if summary["accuracy"] is not None:
+            a = summary["accuracy"]
+            parts = [f"{name.replace('_', ' ')} {v['correct']}/{v['total']}" for name, v in a.items()
+                     if isinstance(v, dict) and "correct" in v]
+            console.print("judge against the mock's ground truth: " + ", ".join(parts), highlight=False)
+        fit = summary["fitness"]["judge"] or {}
+        if fit.get("note"):
+            console.print(f"[dim]fitness: {escape(fit['note'])}[/dim]", highlight=False)
+        if compare_sim and summary["status"] in ("completed", "interrupted"):
+            sim = simulate(g, sim_tables, the_world, epochs=max(1, summary["epochs_done"]), steps=steps, seed=seed)
+            rows = compare_rows(summary["judge_events"], sim, fit.get("value"), summary.get("truth_events"),
+                                (summary["fitness"]["truth"] or {}).get("value"))
+            summary["compare"] = {"simulation": sim, "rows": rows}
+            cycle_log.write_summary(summary)
+            console.print(compare_table(rows, summary.get("truth_events") is not None))
+        console.print(f"log: {summary['log']} (summary {cycle_log.summary_path})", highlight=False, markup=False)
+        status = summary["status"]
+        if status == "interrupted":
+            raise fail("interrupted: motors stopped, gripper open, arm up; the log is kept", 130)
+        if status != "completed":
+            raise fail(f"{status}: {summary['message']} (the log up to then is kept)")
+
+
+def download(
+    genome: Annotated[Path, typer.Argument(help="genome.json (the evolved controller)")],
+    port: PortOption = None,
+    baud: BaudOption = 38400,
+    timeout: TimeoutOption = 0.5,
+    retries: RetriesOption = 3,
+    epochs: EpochsOption = 5,
+    steps: StepsOption = 500,
+    judge: JudgeOption = "sensors",
+    time_scale: TimeScaleOption = 1.0,
+    no_placement: NoPlacementOption = False,
+    log: LogOption = None,
+    seed: SeedOption = 0,
+    compare_sim: CompareOption = False,
+    tables: TablesOption = None,
+    world: WorldOption = None,
+) -> None:
+    """Run an evolved controller on the robot in its 100 ms loop, log every cycle, score the events."""
+    _run(genome, port, baud, timeout, retries, epochs, steps, judge, time_scale, no_placement, log, seed,
+         compare_sim, tables, world)
+
+
+def compare(
+    genome: Annotated[Path, typer.Argument(help="genome.json (the evolved controller)")],
+    port: PortOption = None,
+    baud: BaudOption = 38400,
+    timeout: TimeoutOption = 0.5,
+    retries: RetriesOption = 3,
+    epochs: EpochsOption = 5,
+    steps: StepsOption = 500,
+    judge: JudgeOption = "sensors",
+    time_scale: TimeScaleOption = 1.0,
+    no_placement: NoPlacementOption = False,
+    log: LogOption = None,
+    seed: SeedOption = 0,
+    tables: TablesOption = None,
+    world: WorldOption = None,
+) -> None:
+    """Run the genome on the robot and in the simulator; print the two event tables side by side."""
+    _run(genome, port, baud, timeout, retries, epochs, steps, judge, time_scale, no_placement, log, seed,
+         True, tables, world)

@@ -1,0 +1,224 @@
+"""``khepera evolve`` and ``khepera report``: thin wrappers over :mod:`evolve`.
+
+The lead mounts them with ``app.command("evolve")(evolve_cmd.evolve)`` and
+``app.command("report")(evolve_cmd.report)``. Faults are one line on stderr and exit code 1
+(:func:`khepera_cli.common.cli_errors`); Ctrl-C leaves the run resumable and says how (exit code 130).
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import shlex
+import sys
+import time
+from pathlib import Path
+from typing import Annotated, Any, Optional
+
+import typer
+from rich.live import Live
+from rich.table import Table
+
+from khepera_cli.common import cli_errors, console, err_console, fail
+
+__all__ = ["evolve", "report"]
+
+_GA_OPTIONS = ("generations", "parents", "offspring", "epochs", "steps", "mutation_rate", "elitism",
+               "weight_range", "seed_mode")
+_FIT_OPTIONS = ("near", "front", "pickup", "holding", "release", "failed_pickup", "release_inside", "wall_grasp")
+
+
+def _default_out(seed: int) -> Path:
+    stamp = _dt.datetime.now().strftime("%Y-%m-%dT%H%M")
+    base = Path("runs") / f"{stamp}-seed{seed}"
+    out, k = base, 2
+    while out.exists():
+        out = base.with_name(f"{base.name}-{k}")
+        k += 1
+    return out
+
+
+class _Display:
+    """Per-generation progress: a live table on a terminal, one line per generation otherwise."""
+
+    def __init__(self, replicates: int, generations: int, live: bool) -> None:
+        self.rows: dict[int, Any] = {}
+        self.replicates = replicates
+        self.generations = generations
+        self.live: Optional[Live] = Live(console=console, refresh_per_second=4, transient=False) if live else None
+        self.last: Any = None
+
+    def __enter__(self) -> "_Display":
+        if self.live is not None:
+            self.live.__enter__()
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        if self.live is not None:
+            self.live.update(self._table())
+            self.live.__exit__(*exc)
+
+    def _table(self) -> Table:
+        from evolve.fitness import COMPONENTS
+
+        rate = f"{self.last.generations_per_s:.2f} generations/s" if self.last else ""
+        t = Table(title=f"evolution: {self.replicates} replicates x {self.generations} generations  {rate}")
+        for col in ("rep", "gen", "best", "mean") + COMPONENTS + ("out",):
+            t.add_column(col, justify="right")
+        for r in sorted(self.rows):
+            rep = self.rows[r]
+            t.add_row(f"{r:02d}", f"{rep.generation + 1}/{rep.generations}", f"{rep.best:.2f}", f"{rep.mean:.2f}",
+                      *(f"{rep.contributions[c]:.2f}" for c in COMPONENTS), str(rep.events["release_outside"]))
+        return t
+
+    def __call__(self, rep: Any) -> None:
+        self.rows[rep.replicate] = rep
+        self.last = rep
+        if self.live is not None:
+            self.live.update(self._table())
+            return
+        parts = " ".join(f"{k} {v:.2f}" for k, v in rep.contributions.items() if not k.startswith(("failed", "release_i", "wall")))
+        console.print(f"rep{rep.replicate:02d} gen {rep.generation + 1}/{rep.generations}: best {rep.best:.3f} "
+                      f"mean {rep.mean:.3f} ({parts}; released outside {rep.events['release_outside']}) "
+                      f"{rep.generations_per_s:.2f} gen/s", highlight=False)
+
+
+def evolve(
+    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Run folder (default: a new runs/DATE-seedS).")] = None,
+    tables: Annotated[Optional[Path], typer.Option(
+        "--tables", help="Table folder: wall.csv, target.csv, motor.csv or Evorobot .sam files. Default: "
+        "./tables/ when complete, else the embedded default tables.")] = None,
+    world: Annotated[Optional[Path], typer.Option("--world", help="World file (default: the paper's).")] = None,
+    seed: Annotated[Optional[int], typer.Option("--seed", "-s", help="Run seed (replicate r: SeedSequence(seed).spawn).")] = None,
+    replicates: Annotated[Optional[int], typer.Option("--replicates", "-r", help="Independent replicates [default: 10].")] = None,
+    generations: Annotated[Optional[int], typer.Option("--generations", "-g", help="Generations [default: 300].")] = None,
+    parents: Annotated[Optional[int], typer.Option("--parents", help="Best individuals that reproduce [default: 20].")] = None,
+    offspring: Annotated[Optional[int], typer.Option("--offspring", help="Copies per parent [default: 5].")] = None,
+    epochs: Annotated[Optional[int], typer.Option("--epochs", help="Epochs per life [default: 5].")] = None,
+    steps: Annotated[Optional[int], typer.Option("--steps", help="Steps per epoch [default: 500].")] = None,
+    mutation_rate: Annotated[Optional[float], typer.Option("--mutation-rate", help="Per-bit flip probability [default: 0.01].")] = None,
+    elitism: Annotated[Optional[bool], typer.Option("--elitism/--no-elitism", help="Keep one unmutated copy of each parent [default: off].")] = None,
+    weight_range: Annotated[Optional[float], typer.Option("--weight-range", help="Genes map onto [-r, r] [default: 5].")] = None,
+    seed_mode: Annotated[Optional[str], typer.Option("--seed-mode", help="shared: one evaluation seed per generation for all; individual: one each [default: shared].")] = None,
+    fit_near: Annotated[Optional[float], typer.Option("--fit-near", help="Weight: closeness to the target.")] = None,
+    fit_front: Annotated[Optional[float], typer.Option("--fit-front", help="Weight: target in front.")] = None,
+    fit_pickup: Annotated[Optional[float], typer.Option("--fit-pickup", help="Weight: per successful pick-up.")] = None,
+    fit_holding: Annotated[Optional[float], typer.Option("--fit-holding", help="Weight: share of steps holding.")] = None,
+    fit_release: Annotated[Optional[float], typer.Option("--fit-release", help="Weight: per object released outside.")] = None,
+    fit_failed_pickup: Annotated[Optional[float], typer.Option("--fit-failed-pickup", help="Penalty per failed pick-up.")] = None,
+    fit_release_inside: Annotated[Optional[float], typer.Option("--fit-release-inside", help="Penalty per release inside.")] = None,
+    fit_wall_grasp: Annotated[Optional[float], typer.Option("--fit-wall-grasp", help="Penalty per wall grasp.")] = None,
+    workers: Annotated[Optional[int], typer.Option("--workers", "-w", help="Local worker processes [default: min(cores, replicates)].")] = None,
+    executor: Annotated[str, typer.Option("--executor", help="local or dask.")] = "local",
+    scheduler: Annotated[Optional[str], typer.Option("--scheduler", help="Dask scheduler address, tcp://HOST:PORT.")] = None,
+    resume: Annotated[bool, typer.Option("--resume", help="Continue the run in --out from its checkpoints.")] = False,
+) -> None:
+    """Evolve the paper's controller in the simulator: replicates x generations, checkpointed every generation."""
+    from evolve import FitnessWeights, GAConfig, Run, RunSpec, make_evaluator, resolve_tables, resolve_world
+    from evolve.evaluator import check_executor, cores
+
+    ga_given = {k: v for k, v in zip(_GA_OPTIONS, (generations, parents, offspring, epochs, steps, mutation_rate,
+                                                    elitism, weight_range, seed_mode)) if v is not None}
+    fit_given = {k: v for k, v in zip(_FIT_OPTIONS, (fit_near, fit_front, fit_pickup, fit_holding, fit_release,
+                                                      fit_failed_pickup, fit_release_inside, fit_wall_grasp))
+                 if v is not None}
+    with cli_errors():
+        check_executor(executor, 1 if workers is None else workers, scheduler)
+        if resume:
+            if out is None:
+                raise fail("--resume needs --out RUN_DIR (the run to continue)")
+            given = {**ga_given, **{f"fit_{k}": v for k, v in fit_given.items()}}
+            if seed is not None:
+                given["seed"] = seed
+            if replicates is not None:
+                given["replicates"] = replicates
+            if world is not None:
+                given["world"] = world
+            run = Run.open(out, tables=tables)
+            _check_resume(run, given)
+            err_console.print(f"[dim]resuming {out}: generations done per replicate "
+                              f"{run.replicates_state()}[/dim]", highlight=False)
+        else:
+            seed = 0 if seed is None else seed
+            cfg = GAConfig().replace(**ga_given)
+            fw = FitnessWeights().replace(**fit_given)
+            source = resolve_tables(tables)
+            err_console.print(f"[dim]tables: {source.description}[/dim]", highlight=False)
+            spec = RunSpec(seed=seed, replicates=10 if replicates is None else replicates, ga=cfg, fitness=fw,
+                           tables=source, world=resolve_world(world),
+                           date=_dt.datetime.now().astimezone().isoformat(timespec="seconds"),
+                           command=" ".join(["khepera"] + [shlex.quote(a) for a in sys.argv[1:]]))
+            out = out if out is not None else _default_out(seed)
+            run = Run.create(out, spec)
+        spec = run.spec
+        n_workers = workers if workers is not None else min(cores(), spec.replicates)
+        if executor == "local":
+            n_workers = max(1, min(n_workers, spec.replicates))
+        t0 = time.monotonic()
+        evaluator = make_evaluator(spec.tables.tables, spec.world.json, spec.ga.epochs, spec.ga.steps,
+                                   executor=executor, workers=n_workers, scheduler=scheduler)
+        err_console.print(f"[dim]run {out}: evaluating {evaluator.describe()}[/dim]", highlight=False)
+        try:
+            with evaluator, _Display(spec.replicates, spec.ga.generations, console.is_terminal) as display:
+                best = run.execute(evaluator, progress=display)
+        except KeyboardInterrupt:
+            raise fail(f"interrupted; the checkpoints are kept: continue with khepera evolve --resume --out {out}",
+                       130) from None
+        dt = time.monotonic() - t0
+        table = Table(title=f"best of the last generation ({dt:.1f} s)")
+        for col in ("replicate", "fitness", "released outside", "genome"):
+            table.add_column(col)
+        for g in best:
+            p = g.provenance
+            table.add_row(f"rep{p['replicate']:02d}", f"{p['fitness']:.3f}", str(p["events"]["release_outside"]),
+                          str(run.replicate_dir(p["replicate"]) / "best.json"))
+        console.print(table)
+        console.print(f"report: khepera report {out} --out {out}/report", highlight=False)
+
+
+def _check_resume(run: Any, given: dict[str, Any]) -> None:
+    spec = run.spec
+    current = {**spec.ga.to_dict(), **{f"fit_{k}": v for k, v in spec.fitness.to_dict().items()},
+               "seed": spec.seed, "replicates": spec.replicates}
+    for key, value in given.items():
+        if key == "world":
+            raise fail("--world cannot change on --resume (the run keeps its world)")
+        if current.get(key) != value:
+            flag = "--" + key.replace("_", "-")
+            raise fail(f"{flag} {value} differs from the run's {current.get(key)} (run.json); a resumed run keeps "
+                       "its settings")
+
+
+def report(
+    run_dir: Annotated[Path, typer.Argument(help="A run folder (made by khepera evolve).", show_default=False)],
+    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Report folder (default: RUN_DIR/report).")] = None,
+    tables: Annotated[Optional[Path], typer.Option("--tables", help="The run's tables, if their folder moved (checked by sha256).")] = None,
+    seed: Annotated[int, typer.Option("--seed", "-s", help="Simulator seed of the test.")] = 0,
+    trials: Annotated[int, typer.Option("--trials", help="Lives per individual (figures are per life).")] = 1,
+    epochs: Annotated[int, typer.Option("--epochs", help="Epochs per life.")] = 5,
+    steps: Annotated[int, typer.Option("--steps", help="Steps per epoch.")] = 500,
+) -> None:
+    """Curves (PNG) and the paper's test of each replicate's best individual (Markdown + table)."""
+    from evolve.report import METRICS, PAPER, write_report
+
+    with cli_errors():
+        out = out if out is not None else run_dir / "report"
+        rep = write_report(run_dir, out, tables=tables, seed=seed, epochs=epochs, steps=steps, trials=trials)
+        t = Table(title=f"best individual of the last generation, {trials} x {epochs} x {steps} steps")
+        t.add_column("replicate")
+        for label in ("released outside", "failed grasps", "released inside", "wall grasps", "wall contacts"):
+            t.add_column(label, justify="right")
+
+        def cell(v: float, pct: bool) -> str:
+            return "n/a" if v != v else (f"{v:.1f} %" if pct else f"{v:.1f}")
+
+        for test in rep.tests:
+            t.add_row(f"rep{test.replicate:02d}", *(cell(test.metric(k), k.endswith("pct")) for k, _ in METRICS))
+        t.add_row("mean", *(cell(rep.summary[k][0], k.endswith("pct")) for k, _ in METRICS), style="bold")
+        t.add_row("range", *(f"{cell(rep.summary[k][1], False)} - {cell(rep.summary[k][2], False)}" for k, _ in METRICS))
+        t.add_row("paper", *("-" if PAPER[k] is None else cell(PAPER[k], k.endswith("pct")) for k, _ in METRICS),
+                  style="dim")
+        console.print(t)
+        if rep.unfinished:
+            err_console.print("[yellow]unfinished replicates: " + ", ".join(f"rep{r:02d}" for r in rep.unfinished)
+                              + " (their latest generation's best was tested)[/yellow]", highlight=False)
+        console.print(f"wrote {rep.markdown} and {', '.join(p.name for p in rep.figures)}", highlight=False)

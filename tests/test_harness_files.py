@@ -1,0 +1,196 @@
+"""The harness's files: the cycle log and its summary, the genome loader, tables and world resolution."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+
+import numpy as np
+import pytest
+
+from conftest import shared_samples
+from evolve.cyclelog import CYCLE_COLUMNS, CycleLog, CycleRecord, read_cycle_log, summary_path_for
+from evolve.errors import GenomeError
+from evolve.harness_errors import HarnessError
+from evolve.harness_genome import HarnessGenome, find_run_manifest, load_harness_genome
+from evolve.harness_setup import check_motor_states, default_log_path, resolve_tables, resolve_world
+from evolve.harness_testing import write_genome
+from simulator.controller import random_weights
+
+# ------------------------------------------------------------------------------------------ cycle log
+
+
+def test_each_row_is_on_disk_as_soon_as_it_is_written(tmp_path):
+    log = CycleLog(tmp_path / "run.csv")
+    rec = CycleRecord(0, 0, t_s=0.1, ir=[1, 2, 3, 4, 5, 6, 7, 8], barrier=3, holding=False,
+                      outputs=[0.5, 0.25, 0.1, 0.0], states=(12, 6), speeds=(0, -6), commands=["N", "T,1,G", "D,0,-6"],
+                      judge_events=["wall_contact"], cycle_s=0.1, work_s=0.012, serial_s=0.011)
+    log.write(rec)
+    rows = read_cycle_log(tmp_path / "run.csv")  # read while the log is still open
+    assert len(rows) == 1
+    row = rows[0]
+    assert row["s7"] == "8" and row["barrier"] == "3" and row["holding"] == "0"
+    assert row["commands"] == "N;T,1,G;D,0,-6" and row["judge_events"] == "wall_contact"
+    assert float(row["y_right"]) == 0.25 and row["right_speed"] == "-6"
+    # a procedure cycle has no IR reading: empty cells, not zeros
+    log.write(CycleRecord(0, 1, t_s=0.2, phase="pickup:lower", barrier=4, commands=["T,1,G"]))
+    rows = read_cycle_log(tmp_path / "run.csv")
+    assert rows[1]["s0"] == "" and rows[1]["phase"] == "pickup:lower" and rows[1]["y_left"] == ""
+    log.close()
+    log.close()  # idempotent
+
+
+def test_summary_is_written_beside_the_log_atomically(tmp_path):
+    log = CycleLog(tmp_path / "a.csv")
+    assert log.summary_path == tmp_path / "a.json" == summary_path_for(tmp_path / "a.csv")
+    log.write_summary({"status": "running", "x": np.float64(1.5), "nan": math.nan, "arr": np.arange(3)})
+    data = json.loads((tmp_path / "a.json").read_text())
+    assert data == {"status": "running", "x": 1.5, "nan": None, "arr": [0, 1, 2]}
+    assert not list(tmp_path.glob(".*tmp*"))
+    log.close()
+    assert summary_path_for(tmp_path / "log") == tmp_path / "log.json"
+
+
+def test_log_in_a_missing_folder_is_one_line_naming_it(tmp_path):
+    with pytest.raises(HarnessError, match="--log .*does not exist"):
+        CycleLog(tmp_path / "nope" / "run.csv")
+
+
+def test_read_cycle_log_rejects_another_csv(tmp_path):
+    (tmp_path / "x.csv").write_text("a,b\n1,2\n")
+    with pytest.raises(HarnessError, match="not a cycle log"):
+        read_cycle_log(tmp_path / "x.csv")
+    (tmp_path / "y.csv").write_text(",".join(CYCLE_COLUMNS) + "\n1,2\n")
+    with pytest.raises(HarnessError, match="line 2"):
+        read_cycle_log(tmp_path / "y.csv")
+
+
+# ------------------------------------------------------------------------------------------ genomes
+
+
+def test_a_genome_written_by_the_evolution_package_loads_with_its_motor_states(tmp_path):
+    samples = shared_samples()
+    w = random_weights(1, seed=3)[0]
+    path = write_genome(tmp_path / "g.json", w, samples)
+    g = load_harness_genome(path)
+    assert g.weights.shape == (24,)
+    assert np.allclose(g.weights, w, atol=5.0 / 255)   # 8-bit genes
+    assert g.threshold == 0.5
+    assert g.speeds_left == tuple(float(v) for v in range(-12, 13))
+    assert g.tables_record["directory"] == str(samples.resolve())
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda d: d["architecture"].update(hidden_units=3), "architecture.hidden_units"),
+    (lambda d: d["architecture"]["inputs"].reverse(), "input/output mapping"),
+    (lambda d: d.update(genes=d["genes"][:20]), "24 integers"),
+    (lambda d: d.update(format_version=9), "format_version 9"),
+    (lambda d: d.pop("weights"), "missing 'weights'"),
+])
+def test_a_genome_of_another_architecture_or_version_is_one_line_naming_the_file(tmp_path, edit, message):
+    path = write_genome(tmp_path / "g.json", random_weights(1, seed=1)[0])
+    data = json.loads(path.read_text())
+    edit(data)
+    path.write_text(json.dumps(data))
+    with pytest.raises(GenomeError) as info:
+        load_harness_genome(path)
+    text = str(info.value)
+    assert str(path) in text and message in text and "\n" not in text
+
+
+def test_the_run_manifest_is_found_above_a_genome(tmp_path):
+    rep = tmp_path / "run" / "rep00" / "genomes"
+    rep.mkdir(parents=True)
+    (tmp_path / "run" / "run.json").write_text("{}")
+    assert find_run_manifest(rep / "gen0001.json") == tmp_path / "run" / "run.json"
+    assert find_run_manifest(rep.parent / "best.json") == tmp_path / "run" / "run.json"
+    assert find_run_manifest(tmp_path / "elsewhere.json") is None
+
+
+def test_harness_genome_refuses_a_wrong_shape():
+    with pytest.raises(HarnessError, match="24 finite weights"):
+        HarnessGenome(weights=np.zeros(22), path="g.json")
+
+
+# ------------------------------------------------------------------------------------------ tables, world
+
+
+def test_tables_come_from_the_provenance_and_are_checked(tmp_path):
+    samples = shared_samples()
+    g = load_harness_genome(write_genome(tmp_path / "g.json", random_weights(1, seed=2)[0], samples))
+    tables, note = resolve_tables(g)
+    assert "evolved on" in note and tables.n_left == 25
+    # a copy of the same files via --tables: accepted, same fingerprints, nothing to say
+    copy = tmp_path / "copy"
+    shutil.copytree(samples, copy)
+    _, note = resolve_tables(g, copy)
+    assert "NOT" not in note
+    # changed files via --tables: said in the note
+    wall = (copy / "wall.sam").read_bytes()
+    (copy / "wall.sam").write_bytes(wall.replace(b"1023", b"1022", 1))
+    _, note = resolve_tables(g, copy)
+    assert "NOT the tables the genome was evolved on" in note
+
+
+def test_tables_that_moved_are_refused_with_advice(tmp_path):
+    samples = shared_samples()
+    copy = tmp_path / "t"
+    shutil.copytree(samples, copy)
+    g = load_harness_genome(write_genome(tmp_path / "g.json", random_weights(1, seed=2)[0], copy))
+    shutil.rmtree(copy)
+    with pytest.raises(HarnessError, match="--tables"):
+        resolve_tables(g)
+
+
+def test_motor_states_that_differ_from_the_tables_are_refused(tmp_path):
+    samples = shared_samples()
+    g = load_harness_genome(write_genome(tmp_path / "g.json", random_weights(1, seed=2)[0], samples))
+    tables, _ = resolve_tables(g)
+    other = HarnessGenome(weights=g.weights, path="h.json", speeds_left=tuple(range(-10, 11)),
+                          speeds_right=tuple(range(-10, 11)))
+    with pytest.raises(HarnessError, match="left motor states"):
+        check_motor_states(other, tables)
+
+
+def test_the_world_defaults_to_the_papers_and_a_bad_world_file_is_named(tmp_path):
+    g = HarnessGenome(weights=np.zeros(24), path=str(tmp_path / "g.json"))
+    world, note = resolve_world(g)
+    assert world.name == "paper" and "paper" in note
+    bad = tmp_path / "w.json"
+    bad.write_text('{"format_version": 1, "pickup": {"lower_steps": -1}}')
+    with pytest.raises(HarnessError, match="w.json"):
+        resolve_world(g, bad)
+    assert default_log_path(g, tmp_path).name.startswith("download-g-")
+
+
+def test_a_genome_in_a_run_folder_takes_the_runs_tables_and_world(tmp_path):
+    from evolve.sources import load_table_source
+    from simulator.world import World
+
+    samples = shared_samples()
+    run = tmp_path / "run"
+    (run / "rep00").mkdir(parents=True)
+    world = World.paper().override({"pickup.lower_steps": 9})
+    world_file = tmp_path / "slow-arm.json"
+    world.save(world_file)
+    from evolve.sources import resolve_world as evolve_world
+
+    manifest = {"tables": load_table_source(samples).to_dict(), "world": evolve_world(world_file).to_dict()}
+    (run / "run.json").write_text(json.dumps(manifest))
+    # the genome's own provenance names no folder (as the GA writes it): the run's run.json does
+    g = load_harness_genome(write_genome(run / "rep00" / "best.json", random_weights(1, seed=2)[0], samples,
+                                         provenance={"tables": {"description": "x", "files": {}}}))
+    assert g.run_manifest == run / "run.json"
+    tables, note = resolve_tables(g)
+    assert "run.json" in note and tables.n_left == 25
+    w, note = resolve_world(g)
+    assert w.pickup.lower_steps == 9 and "run" in note
+    # the run's tables changed since: refused, naming the file
+    copy = tmp_path / "t"
+    shutil.copytree(samples, copy)
+    manifest["tables"] = load_table_source(copy).to_dict()
+    (run / "run.json").write_text(json.dumps(manifest))
+    (copy / "motor.sam").write_text((copy / "motor.sam").read_text().replace("0", "1", 1))
+    with pytest.raises(HarnessError, match="motor.sam"):
+        resolve_tables(g)
