@@ -99,3 +99,11 @@ def test_mock_serve_prints_pty_then_supervisor_and_exits_cleanly_on_sigterm():
     finally:
         code = server.stop()
     assert code == 0
+
+
+def test_demo_quick_runs_on_a_pty(tmp_path):
+    """`khepera demo --quick`: serve the mock on a pty, info, a square with the live table, clean stop."""
+    proc = khepera("demo", "--quick", "--out", str(tmp_path / "demo"), "--time-scale", "10", timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "square done, motors stopped" in proc.stdout
+    assert "$ khepera info --port /dev/" in proc.stdout
