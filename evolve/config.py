@@ -59,8 +59,9 @@ class GAConfig:
         generations: generations per replicate (paper: 300).
         epochs: lives per individual per generation (paper: 5).
         steps: 100 ms actions per epoch (paper: 500).
-        mutation_rate: probability that each bit of a copy is flipped. Evorobot replaces 2 % of the bits
-            with random bits, i.e. flips 1 %; that is the default (about 1.9 flips per 192-bit genome).
+        mutation_rate: probability that each bit of a copy is flipped (default 0.02: Evorobot's 2 % figure,
+            applied as flips as FARSA does; about 3.8 flips per 192-bit genome; chosen by experiment,
+            docs/evolution.md).
         elitism: when True, the first copy of each parent is not mutated (Evorobot's ``elitism 1``); off
             in the paper.
         weight_range: r of the gene -> weight mapping ``w = -r + g * 2r / 255`` (Evorobot's default 5).
@@ -74,7 +75,7 @@ class GAConfig:
     generations: int = 300
     epochs: int = 5
     steps: int = 500
-    mutation_rate: float = 0.01
+    mutation_rate: float = 0.02
     elitism: bool = False
     weight_range: float = 5.0
     seed_mode: str = "shared"
@@ -119,18 +120,23 @@ class FitnessWeights:
 
     * ``near``: mean closeness to the target on the floor, ``proximity_sum / steps`` (1 = touching, 0 =
       farther than the world's ``near_mm``);
-    * ``front``: share of the steps with the target near and within ``front_deg`` of the heading;
-    * ``pickup``: pick-up attempts that gripped the target (the robot "tries to pick up the object");
+    * ``front``: share of the steps with the target in front of the robot where the gripper can take it
+      (``graspable_steps / steps``: a pick-up started then would grip it);
+    * ``pickup``: pick-up attempts that gripped the target (the robot "tries to pick up the object"),
+      at most one per target: per epoch ``min(pickup_success, 1 + release_outside)``, so that dropping the
+      object inside and picking it up again earns nothing;
     * ``holding``: share of the steps with the target in the gripper;
     * ``release``: targets released outside the arena.
+
+    The default weights were chosen by experiment (docs/evolution.md, "Choosing the defaults").
 
     The optional penalties (0 by default, as in the paper) subtract per event: ``failed_pickup``
     (``pickup_nothing``), ``release_inside``, ``wall_grasp``.
     """
 
     near: float = 1.0
-    front: float = 1.0
-    pickup: float = 2.0
+    front: float = 5.0
+    pickup: float = 5.0
     holding: float = 2.0
     release: float = 20.0
     failed_pickup: float = 0.0

@@ -25,7 +25,7 @@ PENALTIES: tuple[str, ...] = ("failed_pickup", "release_inside", "wall_grasp")
 # measure name -> (source in the EvaluationResult, divide by the steps of an epoch?)
 _SOURCES: dict[str, tuple[str, bool]] = {
     "near": ("proximity_sum", True),
-    "front": ("front_steps", True),
+    "front": ("graspable_steps", True),
     "pickup": ("pickup_success", False),
     "holding": ("holding_steps", True),
     "release": ("release_outside", False),
@@ -68,6 +68,9 @@ def measures(result: object) -> dict[str, np.ndarray]:
             raise EvolveError(f"the simulator's result has no {source!r} (needed for the {name!r} component)")
         if per_step:
             per_epoch = per_epoch / float(steps)
+        if name == "pickup":  # one credit per target: the one at hand and each one released outside
+            outside = events[:, :, EVENT_KINDS.index("release_outside")].astype(np.float64)
+            per_epoch = np.minimum(per_epoch, 1.0 + outside)
         out[name] = per_epoch.mean(axis=1)
     return out
 

@@ -2,7 +2,7 @@
 
 Section 5 of the paper tests "the best individual of the last generation" of each of the 10 runs for
 one life of 5 epochs x 500 steps and reports, on average: 6.6 objects released outside the arena, 2 %
-failed grasps, 10 % releases inside the arena, no wall grasps, crashes very infrequent. :func:`test_best`
+failed grasps, 10 % releases inside the arena, no wall grasps, crashes very infrequent. :func:`paper_test`
 runs the same test in the simulator (on the run's own tables and world, checked by sha256), and
 :func:`write_report` writes the curves (PNG) and the table (Markdown) beside each other.
 """
@@ -22,7 +22,7 @@ from evolve.genome import Genome, load_genome
 from evolve.io import atomic_write_text, ensure_dir
 from evolve.run import Run, read_stats
 
-__all__ = ["PAPER", "METRICS", "Report", "ReplicateTest", "test_best", "summarise", "write_report", "markdown_table"]
+__all__ = ["PAPER", "METRICS", "Report", "ReplicateTest", "paper_test", "summarise", "write_report", "markdown_table"]
 
 PathLike = Union[str, Path]
 
@@ -71,7 +71,7 @@ class ReplicateTest:
         raise EvolveError(f"unknown metric {key!r}")
 
 
-def test_best(run: Run, genomes: Sequence[Genome], *, seed: int = 0, epochs: int = 5, steps: int = 500,
+def paper_test(run: Run, genomes: Sequence[Genome], *, seed: int = 0, epochs: int = 5, steps: int = 500,
               trials: int = 1) -> list[ReplicateTest]:
     """Test each genome in the run's simulator: ``trials`` lives of ``epochs x steps``, events averaged per life.
 
@@ -180,9 +180,9 @@ def _curves(stats: list[dict[str, np.ndarray]], out: Path) -> list[Path]:
 
     fig, ax = plt.subplots(figsize=(8, 4.5))
     for k, s in enumerate(stats):
-        ax.plot(s["generation"], s["best_release_outside"], lw=0.8, alpha=0.6)
+        ax.plot(s["generation"], s["best_count_release_outside"], lw=0.8, alpha=0.6)
     if n:
-        ax.plot(gens, np.stack([s["best_release_outside"][:n] for s in stats]).mean(axis=0), color="k", lw=2,
+        ax.plot(gens, np.stack([s["best_count_release_outside"][:n] for s in stats]).mean(axis=0), color="k", lw=2,
                 label="pooled mean")
         ax.legend(loc="upper left", fontsize="small")
     ax.set_xlabel("generation")
@@ -222,7 +222,7 @@ def write_report(run_dir: PathLike, out: PathLike, *, tables: Optional[PathLike]
         genomes.append(load_genome(folder / "best.json"))
         if len(s["generation"]) < run.spec.ga.generations:
             unfinished.append(r)
-    tests = test_best(run, genomes, seed=seed, epochs=epochs, steps=steps, trials=trials)
+    tests = paper_test(run, genomes, seed=seed, epochs=epochs, steps=steps, trials=trials)
     summary = summarise(tests)
     figures = _curves(stats, out)
     md = [f"# Report of run `{run.spec.name or Path(run_dir).name}`", "",

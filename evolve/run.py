@@ -24,7 +24,7 @@ import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping, Optional, Union
+from typing import Any, Callable, Mapping, Optional, Union
 
 import numpy as np
 
@@ -63,10 +63,11 @@ STATS_COLUMNS: tuple[str, ...] = (
     ("generation", "evaluation_seed", "best", "mean", "std", "median", "worst", "best_index")
     + tuple(f"best_{p}" for p in _PARTS)
     + tuple(f"mean_{p}" for p in _PARTS)
-    + tuple(f"best_{e}" for e in _EVENTS)
+    + tuple(f"best_count_{e}" for e in _EVENTS)
 )
-"""Columns of stats.csv: fitness statistics, the best individual's contributions (weight x measure),
-the population's mean contributions, and the best individual's event counts over its life."""
+"""Columns of stats.csv: fitness statistics, the best individual's contributions (weight x measure,
+``best_<component>``), the population's mean contributions (``mean_<component>``), and the best
+individual's event counts over its life (``best_count_<event>``)."""
 
 
 def replicate_name(r: int) -> str:
@@ -249,9 +250,11 @@ class Run:
             raise CheckpointError(f"{where}: corrupt checkpoint (generation {g!r} not in 0..{cfg.generations})")
         genes = data.get("genes")
         try:
-            arr = np.array(genes, dtype=np.int64)
+            arr = np.array(genes)
         except (TypeError, ValueError):
-            raise CheckpointError(f"{where}: corrupt checkpoint (genes are not integers)") from None
+            arr = np.zeros(0)
+        if arr.dtype.kind not in "iu" and arr.size:
+            raise CheckpointError(f"{where}: corrupt checkpoint (genes are not integers)")
         if arr.shape != (cfg.population, N_PARAMETERS) or arr.min() < 0 or arr.max() > 255:
             raise CheckpointError(f"{where}: corrupt checkpoint (genes must be {cfg.population} x {N_PARAMETERS} "
                                   f"integers 0..255, got shape {arr.shape})")
@@ -316,6 +319,9 @@ class Run:
         plans = [self._planned_stats(rep) for rep in reps]  # everything checked before anything is written
         for rep, plan in zip(reps, plans):
             ensure_dir(rep.genomes)
+            for folder in (rep.folder, rep.genomes):  # temporary files of writes a kill interrupted
+                for stale in folder.glob(".*.tmp"):
+                    stale.unlink(missing_ok=True)
             if plan is not None:
                 atomic_write_text(rep.stats, plan)
         ids = ga.stream_ids(cfg)
@@ -420,7 +426,8 @@ class Run:
 
 
 def read_stats(path: PathLike) -> dict[str, np.ndarray]:
-    """A stats.csv as column name -> array (a malformed file is a :class:`CheckpointError`)."""
+    """A stats.csv as column name -> array (int64 for the integer columns; a malformed file is a
+    :class:`CheckpointError`)."""
     path = Path(path)
     try:
         lines = path.read_text(encoding="utf-8").splitlines()
@@ -430,20 +437,17 @@ def read_stats(path: PathLike) -> dict[str, np.ndarray]:
         raise CheckpointError(f"{path}: cannot read ({exc})") from None
     if not lines or lines[0].split(",") != list(STATS_COLUMNS):
         raise CheckpointError(f"{path}: not a stats.csv of this toolkit (unexpected header)")
-    rows: list[list[float]] = []
+    ints = {j for j, name in enumerate(STATS_COLUMNS)
+            if name in ("generation", "evaluation_seed", "best_index") or name.startswith("best_count_")}
+    rows: list[list[Any]] = []
     for k, line in enumerate(lines[1:], start=2):
         parts = line.split(",")
         if len(parts) != len(STATS_COLUMNS):
             raise CheckpointError(f"{path}: line {k} has {len(parts)} fields, expected {len(STATS_COLUMNS)}")
         try:
-            rows.append([float(p) for p in parts])
+            rows.append([int(p) if j in ints else float(p) for j, p in enumerate(parts)])
         except ValueError:
             raise CheckpointError(f"{path}: line {k} holds a non-number") from None
-    arr = np.array(rows, dtype=np.float64).reshape(len(rows), len(STATS_COLUMNS))
-    return {name: arr[:, j] for j, name in enumerate(STATS_COLUMNS)}
+    return {name: np.array([row[j] for row in rows], dtype=np.int64 if j in ints else np.float64)
+            for j, name in enumerate(STATS_COLUMNS)}
 
-
-def iter_replicates(directory: PathLike, replicates: int) -> Iterable[Path]:
-    """The replicate folders of a run."""
-    for r in range(replicates):
-        yield Path(directory) / replicate_name(r)

@@ -79,7 +79,7 @@ class _Display:
         parts = " ".join(f"{k} {v:.2f}" for k, v in rep.contributions.items() if not k.startswith(("failed", "release_i", "wall")))
         console.print(f"rep{rep.replicate:02d} gen {rep.generation + 1}/{rep.generations}: best {rep.best:.3f} "
                       f"mean {rep.mean:.3f} ({parts}; released outside {rep.events['release_outside']}) "
-                      f"{rep.generations_per_s:.2f} gen/s", highlight=False)
+                      f"{rep.generations_per_s:.2f} gen/s", highlight=False, soft_wrap=True)
 
 
 def evolve(
@@ -88,26 +88,26 @@ def evolve(
         "--tables", help="Table folder: wall.csv, target.csv, motor.csv or Evorobot .sam files. Default: "
         "./tables/ when complete, else the embedded default tables.")] = None,
     world: Annotated[Optional[Path], typer.Option("--world", help="World file (default: the paper's).")] = None,
-    seed: Annotated[Optional[int], typer.Option("--seed", "-s", help="Run seed (replicate r: SeedSequence(seed).spawn).")] = None,
-    replicates: Annotated[Optional[int], typer.Option("--replicates", "-r", help="Independent replicates [default: 10].")] = None,
-    generations: Annotated[Optional[int], typer.Option("--generations", "-g", help="Generations [default: 300].")] = None,
-    parents: Annotated[Optional[int], typer.Option("--parents", help="Best individuals that reproduce [default: 20].")] = None,
-    offspring: Annotated[Optional[int], typer.Option("--offspring", help="Copies per parent [default: 5].")] = None,
-    epochs: Annotated[Optional[int], typer.Option("--epochs", help="Epochs per life [default: 5].")] = None,
-    steps: Annotated[Optional[int], typer.Option("--steps", help="Steps per epoch [default: 500].")] = None,
-    mutation_rate: Annotated[Optional[float], typer.Option("--mutation-rate", help="Per-bit flip probability [default: 0.01].")] = None,
-    elitism: Annotated[Optional[bool], typer.Option("--elitism/--no-elitism", help="Keep one unmutated copy of each parent [default: off].")] = None,
-    weight_range: Annotated[Optional[float], typer.Option("--weight-range", help="Genes map onto [-r, r] [default: 5].")] = None,
-    seed_mode: Annotated[Optional[str], typer.Option("--seed-mode", help="shared: one evaluation seed per generation for all; individual: one each [default: shared].")] = None,
-    fit_near: Annotated[Optional[float], typer.Option("--fit-near", help="Weight: closeness to the target.")] = None,
-    fit_front: Annotated[Optional[float], typer.Option("--fit-front", help="Weight: target in front.")] = None,
-    fit_pickup: Annotated[Optional[float], typer.Option("--fit-pickup", help="Weight: per successful pick-up.")] = None,
-    fit_holding: Annotated[Optional[float], typer.Option("--fit-holding", help="Weight: share of steps holding.")] = None,
-    fit_release: Annotated[Optional[float], typer.Option("--fit-release", help="Weight: per object released outside.")] = None,
-    fit_failed_pickup: Annotated[Optional[float], typer.Option("--fit-failed-pickup", help="Penalty per failed pick-up.")] = None,
-    fit_release_inside: Annotated[Optional[float], typer.Option("--fit-release-inside", help="Penalty per release inside.")] = None,
-    fit_wall_grasp: Annotated[Optional[float], typer.Option("--fit-wall-grasp", help="Penalty per wall grasp.")] = None,
-    workers: Annotated[Optional[int], typer.Option("--workers", "-w", help="Local worker processes [default: min(cores, replicates)].")] = None,
+    seed: Annotated[Optional[int], typer.Option("--seed", "-s", help="Run seed (default: 0); replicate r uses SeedSequence(seed).spawn.")] = None,
+    replicates: Annotated[Optional[int], typer.Option("--replicates", "-r", help="Independent replicates (default: 10).")] = None,
+    generations: Annotated[Optional[int], typer.Option("--generations", "-g", help="Generations (default: 300).")] = None,
+    parents: Annotated[Optional[int], typer.Option("--parents", help="Best individuals that reproduce (default: 20).")] = None,
+    offspring: Annotated[Optional[int], typer.Option("--offspring", help="Copies per parent (default: 5).")] = None,
+    epochs: Annotated[Optional[int], typer.Option("--epochs", help="Epochs per life (default: 5).")] = None,
+    steps: Annotated[Optional[int], typer.Option("--steps", help="Steps per epoch (default: 500).")] = None,
+    mutation_rate: Annotated[Optional[float], typer.Option("--mutation-rate", help="Per-bit flip probability (default: 0.02).")] = None,
+    elitism: Annotated[Optional[bool], typer.Option("--elitism/--no-elitism", help="Keep one unmutated copy of each parent (default: off).")] = None,
+    weight_range: Annotated[Optional[float], typer.Option("--weight-range", help="Genes map onto [-r, r] (default: 5).")] = None,
+    seed_mode: Annotated[Optional[str], typer.Option("--seed-mode", help="shared: one evaluation seed per generation for all; individual: one each (default: shared).")] = None,
+    fit_near: Annotated[Optional[float], typer.Option("--fit-near", help="Weight: closeness to the target (default: 1).")] = None,
+    fit_front: Annotated[Optional[float], typer.Option("--fit-front", help="Weight: target in front, within the gripper's reach (default: 5).")] = None,
+    fit_pickup: Annotated[Optional[float], typer.Option("--fit-pickup", help="Weight: per successful pick-up (default: 5).")] = None,
+    fit_holding: Annotated[Optional[float], typer.Option("--fit-holding", help="Weight: share of steps holding (default: 2).")] = None,
+    fit_release: Annotated[Optional[float], typer.Option("--fit-release", help="Weight: per object released outside (default: 20).")] = None,
+    fit_failed_pickup: Annotated[Optional[float], typer.Option("--fit-failed-pickup", help="Penalty per failed pick-up (default: 0).")] = None,
+    fit_release_inside: Annotated[Optional[float], typer.Option("--fit-release-inside", help="Penalty per release inside (default: 0).")] = None,
+    fit_wall_grasp: Annotated[Optional[float], typer.Option("--fit-wall-grasp", help="Penalty per wall grasp (default: 0).")] = None,
+    workers: Annotated[Optional[int], typer.Option("--workers", "-w", help="Local worker processes (default: min(cores, replicates)).")] = None,
     executor: Annotated[str, typer.Option("--executor", help="local or dask.")] = "local",
     scheduler: Annotated[Optional[str], typer.Option("--scheduler", help="Dask scheduler address, tcp://HOST:PORT.")] = None,
     resume: Annotated[bool, typer.Option("--resume", help="Continue the run in --out from its checkpoints.")] = False,
@@ -142,7 +142,7 @@ def evolve(
             cfg = GAConfig().replace(**ga_given)
             fw = FitnessWeights().replace(**fit_given)
             source = resolve_tables(tables)
-            err_console.print(f"[dim]tables: {source.description}[/dim]", highlight=False)
+            err_console.print(f"[dim]tables: {source.description}[/dim]", highlight=False, soft_wrap=True)
             spec = RunSpec(seed=seed, replicates=10 if replicates is None else replicates, ga=cfg, fitness=fw,
                            tables=source, world=resolve_world(world),
                            date=_dt.datetime.now().astimezone().isoformat(timespec="seconds"),
@@ -156,7 +156,7 @@ def evolve(
         t0 = time.monotonic()
         evaluator = make_evaluator(spec.tables.tables, spec.world.json, spec.ga.epochs, spec.ga.steps,
                                    executor=executor, workers=n_workers, scheduler=scheduler)
-        err_console.print(f"[dim]run {out}: evaluating {evaluator.describe()}[/dim]", highlight=False)
+        err_console.print(f"[dim]run {out}: evaluating {evaluator.describe()}[/dim]", highlight=False, soft_wrap=True)
         try:
             with evaluator, _Display(spec.replicates, spec.ga.generations, console.is_terminal) as display:
                 best = run.execute(evaluator, progress=display)
@@ -172,7 +172,7 @@ def evolve(
             table.add_row(f"rep{p['replicate']:02d}", f"{p['fitness']:.3f}", str(p["events"]["release_outside"]),
                           str(run.replicate_dir(p["replicate"]) / "best.json"))
         console.print(table)
-        console.print(f"report: khepera report {out} --out {out}/report", highlight=False)
+        console.print(f"report: khepera report {out} --out {out}/report", highlight=False, soft_wrap=True)
 
 
 def _check_resume(run: Any, given: dict[str, Any]) -> None:

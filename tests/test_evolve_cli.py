@@ -151,4 +151,24 @@ def test_killed_run_resumes_to_the_uninterrupted_results(tmp_path: Path):
     assert 0 < min(gens) and max(gens) < 30, gens
     result = runner.invoke(app, ["evolve", "--resume", "--out", str(killed)])
     assert result.exit_code == 0, result.output
-    assert _results(killed) == _results(ref)
+    got, want = _results(killed), _results(ref)
+    assert sorted(got) == sorted(want)  # no stray files (e.g. temporary files of an interrupted write)
+    assert [k for k in want if got[k] != want[k]] == []
+
+
+def test_report_refuses_a_genome_of_another_version_and_malformed_tables(tmp_path: Path):
+    out = tmp_path / "run"
+    assert _evolve("--out", str(out), "--generations", "1", "--replicates", "1").exit_code == 0
+    best = out / "rep00" / "best.json"
+    data = json.loads(best.read_text())
+    data["format_version"] = 2
+    best.write_text(json.dumps(data))
+    line = _one_error_line(runner.invoke(app, ["report", str(out), "--out", str(tmp_path / "rep")]))
+    assert str(best) in line and "format_version 2" in line
+    broken = tmp_path / "tables"
+    broken.mkdir()
+    for name in ("wall.csv", "target.csv", "motor.csv"):
+        (broken / name).write_text("# khepera-hil table v1\nnonsense\n")
+    line = _one_error_line(runner.invoke(app, ["evolve", "--tables", str(broken), "--out", str(tmp_path / "r2")]))
+    assert "wall.csv" in line
+    assert not (tmp_path / "r2").exists()

@@ -154,11 +154,13 @@ def _result():
     ev[0, :, EVENT_KINDS.index("release_outside")] = [1, 3]
     ev[0, :, EVENT_KINDS.index("pickup_nothing")] = [1, 1]
     ev[1, :, EVENT_KINDS.index("release_inside")] = [2, 0]
+    ev[1, :, EVENT_KINDS.index("pickup_success")] = [3, 0]  # picked, dropped inside, picked again: one target
     ev[1, :, EVENT_KINDS.index("wall_grasp")] = [0, 4]
     terms = {k: np.zeros((n, epochs)) for k in ("near_steps", "front_steps", "graspable_steps", "holding_steps",
                                                   "proximity_sum", "blocked_steps", "busy_steps")}
     terms["proximity_sum"][0] = [20.0, 40.0]
-    terms["front_steps"][0] = [10.0, 30.0]
+    terms["graspable_steps"][0] = [10.0, 30.0]
+    terms["front_steps"][:] = 99.0  # "in front" means within the gripper's reach: graspable, not front_steps
     terms["holding_steps"][1] = [50.0, 50.0]
     return _Result(ev, terms, steps)
 
@@ -166,7 +168,7 @@ def _result():
 def test_fitness_measures_and_contributions():
     res = _result()
     m = measures(res)
-    expect = {"near": [0.3, 0.0], "front": [0.2, 0.0], "pickup": [3.0, 0.0], "release": [2.0, 0.0],
+    expect = {"near": [0.3, 0.0], "front": [0.2, 0.0], "pickup": [3.0, 0.5], "release": [2.0, 0.0],
               "holding": [0.0, 0.5], "failed_pickup": [1.0, 0.0], "release_inside": [0.0, 1.0],
               "wall_grasp": [0.0, 2.0]}
     assert set(m) == set(expect)
@@ -176,7 +178,7 @@ def test_fitness_measures_and_contributions():
                        wall_grasp=0.25)
     f = score(res, w)
     assert f.total[0] == pytest.approx(0.3 + 0.4 + 9 + 0 + 10 - 0.5)
-    assert f.total[1] == pytest.approx(2.0 - 1.0 - 0.5)
+    assert f.total[1] == pytest.approx(1.5 + 2.0 - 1.0 - 0.5)
     for i in range(2):
         assert f.total[i] == pytest.approx(sum(f.contributions[c][i] for c in COMPONENTS + PENALTIES))
     assert (f.contributions["wall_grasp"] <= 0).all()

@@ -57,14 +57,16 @@ def test_files_of_a_run(reference: Path):
     for r in range(2):
         rep = reference / f"rep{r:02d}"
         stats = read_stats(rep / "stats.csv")
-        assert set(stats) == set(STATS_COLUMNS)
+        assert len(set(STATS_COLUMNS)) == len(STATS_COLUMNS) and set(stats) == set(STATS_COLUMNS)
         assert stats["generation"].tolist() == list(range(6))
         assert (stats["best"] >= stats["mean"]).all() and (stats["mean"] >= stats["worst"]).all()
         for g in range(6):
             genome = load_genome(rep / "genomes" / f"gen{g:04d}.json")
             p = genome.provenance
             assert (p["replicate"], p["generation"], p["seed"]) == (r, g, 11)
-            assert p["fitness"] == pytest.approx(stats["best"][g])
+            assert p["fitness"] == stats["best"][g] and p["evaluation_seed"] == stats["evaluation_seed"][g]
+            assert p["events"]["release_outside"] == stats["best_count_release_outside"][g]
+            assert p["components"]["release"] == stats["best_release"][g]
             assert p["tables"]["sha256"] == manifest["tables"]["sha256"]
             assert p["date"] == "2026-01-01T00:00:00+00:00" and p["command"] == "test"
         assert (rep / "best.json").read_bytes() == (rep / "genomes" / "gen0005.json").read_bytes()
@@ -147,6 +149,9 @@ def test_kill_between_row_and_checkpoint_resumes_identically(tmp_path: Path, ref
     shutil.copy(scratch / "rep01" / "checkpoint.json", folder / "rep01" / "checkpoint.json")
     with open(folder / "rep01" / "stats.csv", "a") as fh:
         fh.write("6,123,0.5")  # a torn line
+    # and the temporary files of atomic writes that a SIGKILL interrupted
+    (folder / "rep01" / ".checkpoint.json.k2j3.tmp").write_text("{\"form")
+    (folder / "rep01" / "genomes" / ".gen0002.json.x8a.tmp").write_text("")
     run = Run.open(folder)
     assert run.replicates_state() == [6, 2]
     with make_evaluator(source.tables, run.spec.world.json, SMALL.epochs, SMALL.steps) as ev:
