@@ -29,6 +29,7 @@ import numpy as np
 from evolve.harness_errors import HarnessError
 from simulator.tables import SimTables
 from simulator.world import World
+from calibration.placement import find_supervisor  # re-exported: one implementation
 
 __all__ = [
     "StartPose",
@@ -121,28 +122,6 @@ class Placer(Protocol):
     def replace_target(self, x: float, y: float) -> str:
         """Put a new target at (x, y) after one was released outside; returns a description."""
         ...
-
-
-def find_supervisor(robot: Any) -> Optional[Any]:
-    """The mock supervisor of this robot's port, or None for a real robot.
-
-    ``mock://`` ports carry it; a pty served by ``khepera mock serve`` is found through the server's
-    registry file. A real serial port, ``socket://`` or ``spy://`` has none.
-    """
-    try:
-        from mock_robot.supervisor import SupervisorError, connect
-    except ImportError:  # pragma: no cover - the mock package is part of the project
-        return None
-    port = robot.link.port
-    try:
-        if getattr(port, "supervisor", None) is not None:
-            return connect(port)
-        name = str(robot.name)
-        if "://" in name:
-            return None
-        return connect(name)
-    except (SupervisorError, OSError):
-        return None
 
 
 class SupervisorPlacer:

@@ -34,8 +34,12 @@ def demo(
     out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Output folder (default: demo-<date>).")] = None,
     seed: Annotated[int, typer.Option(help="Seed of the mock robot and of evolution.")] = 0,
     time_scale: Annotated[
-        float, typer.Option("--time-scale", help="Robot seconds per real second for the mock (accelerated).")
+        float, typer.Option("--time-scale", help="Robot seconds per real second for the mock while calibrating.")
     ] = 40.0,
+    download_scale: Annotated[
+        float,
+        typer.Option("--download-scale", help="Robot seconds per real second while the controller runs (its 100 ms loop must keep up)."),
+    ] = 10.0,
     generations: Annotated[int, typer.Option(help="Generations of the shortened evolution run.")] = 60,
     quick: Annotated[bool, typer.Option("--quick", help="Only the connection and the square (no pipeline).")] = False,
 ) -> None:
@@ -65,9 +69,14 @@ def demo(
                 )
                 _run(["evolve", "--tables", str(tables), "--out", str(run_dir), "--generations", str(generations),
                       "--replicates", "1", "--seed", str(seed)])
-                best = run_dir / "rep00" / "best.json"
-                _run(["download", str(best), "--port", port, *scale, "--tables", str(tables), "--compare-sim",
-                      "--log", str(folder / "download.csv"), "--seed", str(seed)])
+        if not quick:
+            # the controller's 100 ms loop runs on the host: serve the robot at a pace the host keeps up with
+            best = run_dir / "rep00" / "best.json"
+            with MockProcess(["--seed", str(seed), "--time-scale", str(download_scale)]) as server:
+                console.print(f"\nmock robot serving on [bold]{server.port}[/bold] at {download_scale:g}x real time")
+                _run(["download", str(best), "--port", server.port, "--time-scale", str(download_scale),
+                      "--tables", str(tables), "--compare-sim", "--log", str(folder / "download.csv"),
+                      "--seed", str(seed)])
         minutes = (time.monotonic() - started) / 60
         console.rule(f"demo done in {minutes:.1f} min; everything is in {folder}/")
 
