@@ -18,6 +18,7 @@ Each has ``submit(weights, seed, stream_ids) -> future`` (a future with ``result
 
 from __future__ import annotations
 
+import abc
 import concurrent.futures as cf
 import multiprocessing
 import os
@@ -79,7 +80,7 @@ def set_numba_threads(n: int) -> int:
     return n
 
 
-class Evaluator:
+class Evaluator(abc.ABC):
     """Base class: see the module docstring."""
 
     name = "evaluator"
@@ -90,8 +91,9 @@ class Evaluator:
         self.epochs = int(epochs)
         self.steps = int(steps)
 
+    @abc.abstractmethod
     def submit(self, weights: np.ndarray, seed: int, stream_ids: np.ndarray) -> Any:
-        raise NotImplementedError
+        """Start evaluating ``weights`` (n, 24); returns a future whose result is the evaluation."""
 
     def wait_first(self, futures: Iterable[Any]) -> list[Any]:
         done, _ = cf.wait(list(futures), return_when=cf.FIRST_COMPLETED)
