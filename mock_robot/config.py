@@ -108,11 +108,13 @@ class MockConfig:
     arm_tip_height_up: float = 50.0     #: finger-tip height above the floor at arm_up (mm)
     arm_down_height: float = 15.0       #: tip at or below this counts as "down" (half the cylinder)
     finger_time: float = 0.5            #: fingers fully open <-> fully closed (CKNet 0.6 s)
-    head_distance: float = 50.0         #: grasp point ahead of the robot centre (mm)
-    finger_opening: float = 32.0        #: inner opening between open fingers (> cylinder)
-    finger_length: float = 28.0         #: fingers span head_distance +- length/2
-    finger_thickness: float = 4.0
-    grasp_tolerance: float = 6.0        #: cylinder centre within this of the head along x: grip
+    #: Gripper geometry after Evorobot*'s Khepera gripper model (nolfi-evorobot.md §3.3: fingers 35 mm
+    #: long from 42.5 mm ahead of the centre, 25 mm either side of the axis); docs/mock-physics.md.
+    head_distance: float = 60.0         #: grasp point ahead of the robot centre (mm)
+    finger_opening: float = 48.0        #: inner opening between open fingers (> cylinder)
+    finger_length: float = 35.0         #: fingers span head_distance +- length/2 (42.5 .. 77.5 mm)
+    finger_thickness: float = 2.0
+    grasp_tolerance: float = 12.0       #: cylinder centre within this of the head along x: grip
     barrier_high: float = 230.0         #: G reading with the object between the fingers
     barrier_noise: float = 8.0
     barrier_low_max: float = 10.0       #: G reading otherwise: 0..this
@@ -181,8 +183,10 @@ class MockConfig:
         if self.finger_opening <= self.object_diameter:
             raise MockPhysicsError(
                 "MockConfig.finger_opening must be wider than object_diameter (else nothing fits)")
-        if self.head_distance - self.finger_length / 2 < self.robot_radius:
-            raise MockPhysicsError("MockConfig.finger_length reaches into the body: shorten it")
+        if self.head_distance - self.finger_length / 2 - self.finger_thickness < self.robot_radius:
+            raise MockPhysicsError(
+                "MockConfig: the palm bar (head_distance - finger_length/2 - finger_thickness) reaches into "
+                "the body: shorten finger_length")
         if 2 * self.robot_diameter >= min(self.arena_width, self.arena_height):
             raise MockPhysicsError("MockConfig arena is too small for the robot")
         if len(self.default_profile) != 4:

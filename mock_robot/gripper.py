@@ -106,6 +106,7 @@ class Gripper:
         self.finger_target = FINGER_OPEN
         self.holding = False
         self.attempt = False        # a pickup attempt waits for the fingers to finish
+        self._close_from = FINGER_OPEN  # finger position when the current close began
         self.resting = False        # the arm rests on top of a wall / the object
         self.arm_speed = (cfg.arm_floor - cfg.arm_up) / cfg.arm_travel_time   # units per s
         self.finger_speed = FINGER_CLOSED / cfg.finger_time                   # units per s
@@ -176,6 +177,9 @@ class Gripper:
                 return
             self.finger_target = FINGER_CLOSED
             self._knocked_this_close = False
+            # the fingers close symmetrically: a cylinder that sits between them (within the grasp
+            # tolerance) when they start closing is pushed onto the axis by the first finger to touch it
+            self._close_from = self.fingers
             if self.is_lowered() and not self.holding:
                 self.attempt = True
                 host._emit(PICKUP_ATTEMPT)
@@ -244,7 +248,7 @@ class Gripper:
         new = min(FINGER_CLOSED, self.fingers + self.finger_speed * dt)
         if host._object_on_floor() and self.is_down():
             ox, oy, r = host._obj_local()
-            if geom.graspable(ox, oy, r, self.fingers):
+            if geom.graspable(ox, oy, r, min(self.fingers, self._close_from)):
                 stop = geom.finger_pos_for_width(2 * r)
                 if new >= stop:
                     self.fingers = stop

@@ -98,12 +98,12 @@ class TargetSpec:
 class GripperSpec:
     """Gripper geometry in the robot frame (x forward), copied from the mock robot (docs/mock-physics.md)."""
 
-    head_distance_mm: float = field(default=50.0, metadata=_num("grasp point ahead of the centre", strict=True))
-    finger_length_mm: float = field(default=28.0, metadata=_num("fingers span head +- length/2", strict=True))
-    finger_thickness_mm: float = field(default=4.0, metadata=_num("finger and palm-bar thickness"))
-    finger_opening_mm: float = field(default=32.0, metadata=_num("inner opening of the open fingers", strict=True))
+    head_distance_mm: float = field(default=60.0, metadata=_num("grasp point ahead of the centre", strict=True))
+    finger_length_mm: float = field(default=35.0, metadata=_num("fingers span head +- length/2", strict=True))
+    finger_thickness_mm: float = field(default=2.0, metadata=_num("finger and palm-bar thickness"))
+    finger_opening_mm: float = field(default=48.0, metadata=_num("inner opening of the open fingers", strict=True))
     grasp_tolerance_mm: float = field(
-        default=6.0, metadata=_num("grip when the target centre is within this of the head along x"))
+        default=12.0, metadata=_num("grip when the target centre is within this of the head along x"))
     wall_grasp_margin_mm: float = field(
         default=1.0, metadata=_num("closing with the footprint over or within this of a wall is a wall grasp"))
 
@@ -188,7 +188,7 @@ class MotorSpec:
 class ControllerSpec:
     """How the perceptron's outputs are read (simulator/controller.py)."""
 
-    threshold: float = field(default=0.5, metadata=_num("pick-up / release output above this triggers"))
+    threshold: float = field(default=0.75, metadata=_num("pick-up / release output above this triggers (Evorobot*: 0.75)"))
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,8 @@ needs_samples = pytest.mark.skipif(
 
 R = 27.5
 r = 11.5
+#: gripper geometry, read from the mock's defaults (so a geometry change does not break these tests)
+HEAD = MockConfig().head_distance         # grasp point ahead of the robot centre
 
 
 @pytest.fixture(scope="module")
@@ -168,7 +170,7 @@ def test_lowered_arm_obstructs_front_sensors():
 def test_lifted_object_is_not_seen():
     m = RobotModel(MockConfig(ir_noise=0.0), seed=0)
     m.place_robot(300.0, 175.0, 0.0)
-    m.place_object(350.0, 175.0)
+    m.place_object(300.0 + HEAD, 175.0)      # at the grasp point
     m.set_arm(249)
     m.advance(1.2)
     m.set_fingers(True)

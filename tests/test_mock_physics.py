@@ -14,6 +14,19 @@ from mock_robot.physics import RobotModel
 R = 27.5          # body radius
 TICK = 0.01
 
+# Gripper geometry, derived from the mock's defaults (robot frame, mm) so a geometry change does not break
+# the gripper tests: the fingers span [PALM, TIP] with inner faces at +-HALF_OPENING; a palm bar THICK thick
+# closes the slot behind PALM; a cylinder grips within TOL of HEAD along x.
+_CFG = MockConfig()
+HEAD = _CFG.head_distance
+PALM = _CFG.head_distance - _CFG.finger_length / 2
+TIP = _CFG.head_distance + _CFG.finger_length / 2
+HALF_OPENING = _CFG.finger_opening / 2
+THICK = _CFG.finger_thickness
+TOL = _CFG.grasp_tolerance
+R_OBJ = _CFG.object_radius
+W_ARENA = _CFG.arena_width
+
 
 def ideal(**kw) -> MockConfig:
     """No slip, no asymmetry, no noise: the kinematics can be computed by hand."""
@@ -265,7 +278,7 @@ def test_random_commands_keep_the_world_consistent():
     rng = np.random.default_rng(11)
     for seed in range(3):
         m = RobotModel(seed=seed)
-        m.place_object(360.0, 180.0)            # near the grasp point: things happen
+        m.place_object(300.0 + HEAD + 10.0, 180.0)   # near the grasp point: things happen
         for _ in range(150):
             c = int(rng.integers(0, 6))
             if c == 0:
@@ -344,7 +357,7 @@ def test_body_pushes_cylinder_and_wall_stops_both():
 
 
 # ----------------------------------------------------------------------------- gripper
-def _grip_setup(obj_dx: float = 50.0, obj_dy: float = 0.0, seed: int = 0) -> RobotModel:
+def _grip_setup(obj_dx: float = HEAD, obj_dy: float = 0.0, seed: int = 0) -> RobotModel:
     m = RobotModel(ideal(), seed=seed)
     m.place_robot(300.0, 175.0, 0.0)
     m.place_object(300.0 + obj_dx, 175.0 + obj_dy)
@@ -381,7 +394,7 @@ def test_grip_lift_carry_release_inside():
     m.advance(0.1)
     p, o = m.pose(), m.object_state()
     h = math.radians(p["heading"])
-    assert (o["x"], o["y"]) == pytest.approx((p["x"] + 50 * math.cos(h), p["y"] + 50 * math.sin(h)))
+    assert (o["x"], o["y"]) == pytest.approx((p["x"] + HEAD * math.cos(h), p["y"] + HEAD * math.sin(h)))
     t_open = m.time
     m.set_fingers(False)
     m.advance(0.6)
@@ -428,12 +441,14 @@ def test_lowered_arm_stops_at_the_wall_before_the_body():
     m.advance(1.2)
     m.set_speed(20, 20)
     m.advance(3.0)
-    # the finger tips (50 + 14 ahead) touch the wall first
-    assert m.pose()["x"] == pytest.approx(600 - 64.0, abs=1e-3)
+    # the finger tips (TIP ahead of the centre, beyond the body's R) touch the wall first
+    assert TIP > R
+    assert m.pose()["x"] == pytest.approx(W_ARENA - TIP, abs=1e-3)
     assert "wall_contact" in kinds(m)
 
 
 def test_grasp_nothing():
+    assert 150.0 > TIP + R_OBJ                          # the cylinder is out of the fingers' reach
     m = _grip_setup(obj_dx=150.0)
     m.set_arm(249)
     m.advance(1.2)
@@ -467,7 +482,7 @@ def test_wall_grasp():
 
 
 def test_lowering_onto_the_cylinder_knocks_it():
-    m = _grip_setup(obj_dx=50.0, obj_dy=18.0)        # under the left finger
+    m = _grip_setup(obj_dx=HEAD, obj_dy=HALF_OPENING + THICK / 2)   # under the left finger
     before = m.object_state()
     m.set_arm(249)
     m.advance(1.2)
@@ -478,18 +493,20 @@ def test_lowering_onto_the_cylinder_knocks_it():
 
 
 def test_closing_badly_knocks_it():
-    m = _grip_setup(obj_dx=70.0, obj_dy=0.0)         # only its back is between the finger tips
+    ox = TIP + 6.0                                   # only its back is between the finger tips
+    assert HEAD + TOL < ox < TIP + R_OBJ                 # in the slot, too far out to grip
+    m = _grip_setup(obj_dx=ox, obj_dy=0.0)
     m.set_arm(249)
     m.advance(1.2)
     assert kinds(m) == []
     m.set_fingers(True)
     m.advance(0.7)
     assert kinds(m) == ["pickup_attempt", "target_displaced", "pickup_nothing"]
-    assert m.object_state()["x"] > 370.0 + 10
+    assert m.object_state()["x"] > 300.0 + ox + 10
 
 
 def test_driving_into_cylinder_with_arm_down_then_grip():
-    m = _grip_setup(obj_dx=90.0)
+    m = _grip_setup(obj_dx=TIP + R_OBJ + 14.5)       # 14.5 mm beyond the finger tips
     m.set_arm(249)
     m.advance(1.2)
     m.set_speed(5, 5)                        # the cylinder slides into the slot, the palm pushes
@@ -503,6 +520,7 @@ def test_driving_into_cylinder_with_arm_down_then_grip():
 
 
 def test_open_during_attempt_reports_nothing():
+    assert 150.0 > TIP + R_OBJ                          # the cylinder is out of the fingers' reach
     m = _grip_setup(obj_dx=150.0)
     m.set_arm(249)
     m.advance(1.2)
@@ -582,14 +600,23 @@ def test_supervisor_validation_and_world():
         RobotModel(seed=-1)
     with pytest.raises(MockPhysicsError, match="k_convention"):
         MockConfig(k_convention="other")
+    # the palm bar (thickness included) must stay clear of the body, as the simulator's world requires
+    cfg = MockConfig()
+    clear = cfg.head_distance - cfg.robot_radius - cfg.finger_thickness     # longest allowed half-length
+    MockConfig(finger_length=2 * clear)
+    with pytest.raises(MockPhysicsError, match="palm bar"):
+        MockConfig(finger_length=2 * clear + 1.0)
     with pytest.raises(MockPhysicsError, match="ir_samples"):
         RobotModel(ir_samples="/nonexistent/dir")
     w = m.world()
     assert w["arena"] == {"width": 600.0, "height": 350.0, "wall_height": 30.0}
     assert w["object"]["diameter"] == 23.0 and w["robot"]["diameter"] == 55.0
     g = w["gripper"]
-    assert g["head_distance"] == 50.0 and g["finger_opening"] > 23.0
-    assert g["head_distance"] - R == pytest.approx(22.5)
+    assert g["head_distance"] == HEAD and g["finger_opening"] > 23.0
+    assert g["finger_opening"] == 2 * HALF_OPENING and g["finger_thickness"] == THICK
+    assert g["grasp_tolerance"] == TOL
+    assert (g["palm_x"], g["tip_x"]) == pytest.approx((PALM, TIP))
+    assert g["head_distance"] - w["robot"]["radius"] == pytest.approx(HEAD - R)   # the head beyond the body
     assert len(w["robot"]["ir_sensors"]) == 8
     assert m.events() == [] and m.events(5) == []
     with pytest.raises(MockPhysicsError, match="since"):
@@ -624,15 +651,29 @@ def test_determinism():
     assert _script(7) != _script(8)
 
 
-def test_advance_is_cheap():
+def test_advance_skips_idle_time(monkeypatch):
+    """Moving, every 10 ms tick is integrated; stopped, an idle hour is skipped without stepping.
+
+    (How fast ``advance`` runs is a benchmark's business, not a test's: benchmarks/driver.py.)"""
     m = RobotModel(seed=0)
+    calls = {"n": 0}
+    step = m._step
+
+    def counting_step():
+        calls["n"] += 1
+        step()
+
+    monkeypatch.setattr(m, "_step", counting_step)
     m.set_speed(7, 9)
-    t0 = time.perf_counter()
     m.advance(100.0)                     # 10,000 ticks, bouncing on the walls
-    rate = 10_000 / (time.perf_counter() - t0)
-    assert rate > 10_000, f"only {rate:.0f} ticks/s"
+    assert calls["n"] == 10_000
     m.set_speed(0, 0)
-    m.advance(0.1)
-    t0 = time.perf_counter()
-    m.advance(3600.0)                    # an idle hour is skipped
-    assert time.perf_counter() - t0 < 0.05
+    m.advance(0.5)                       # the wheels come to rest
+    n = calls["n"]
+    pose = m.pose()
+    m.advance(3600.0)                    # an idle hour
+    assert calls["n"] - n < 10           # skipped, not integrated
+    assert m.pose() == pose
+    m.set_speed(3, 3)
+    m.advance(0.1)                       # and time goes on from there
+    assert calls["n"] - n >= 10

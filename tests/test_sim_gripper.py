@@ -8,14 +8,29 @@ import math
 import numpy as np
 import pytest
 
-from simulator import EVENT_KINDS, SimTables, Simulator
+from simulator import EVENT_KINDS, SimTables, Simulator, World
 from simulator.kernel import pickup_outcome
 from simulator.layout import OUT_BADLY, OUT_KNOCK, OUT_NOTHING, OUT_SUCCESS, OUT_WALL
 from simulator.sim import world_params
 from test_sim_support import STAY, constant_ir, hand_motor, park_target, quiet_world
 
-R, r = 27.5, 11.5
+_WORLD = World.paper()
+R, r = _WORLD.robot_radius_mm, _WORLD.target_radius_mm       # 27.5, 11.5
 W, H = 600.0, 350.0
+# Gripper geometry, derived from the paper world (robot frame, mm) so a geometry change does not break these
+# tests: the fingers span [PALM, TIP] with inner faces at +-HALF_OPENING, a palm bar THICK thick behind PALM;
+# a target grips within TOL of HEAD along x. A pick-up first backs off BACKOFF mm.
+_GRIPPER = _WORLD.gripper
+HEAD = _GRIPPER.head_distance_mm
+PALM = _GRIPPER.head_distance_mm - _GRIPPER.finger_length_mm / 2
+TIP = _GRIPPER.head_distance_mm + _GRIPPER.finger_length_mm / 2
+HALF_OPENING = _GRIPPER.finger_opening_mm / 2
+THICK = _GRIPPER.finger_thickness_mm
+TOL = _GRIPPER.grasp_tolerance_mm
+BACKOFF = _WORLD.pickup.backoff_mm
+GRIP_LO, GRIP_HI = max(PALM + r, HEAD - TOL), HEAD + TOL    # a target centred in here after the back-off grips
+# where to put a target (robot frame, before the back-off) that a pick-up grips: mid-window, clear of the body
+GRIP_OX = max(0.5 * (GRIP_LO + GRIP_HI), R + r + 0.5 + BACKOFF) - BACKOFF
 EV = {k: j for j, k in enumerate(EVENT_KINDS)}
 PICKUP_STEPS = 1 + 7 + 5 + 7      # back-off, lower, close, raise (the paper world)
 OUTCOME_STEP = 1 + 7              # the first closing step decides
@@ -58,31 +73,32 @@ def local_target(sim, ox, oy, x=300.0, y=175.0, heading=0.0):
 
 def test_pickup_success_timeline():
     sim = make_sim()
-    local_target(sim, 42.0, 0.0)                    # gap 3 mm; after the 10 mm back-off: 52 mm, at the head
+    local_target(sim, GRIP_OX, 0.0)                 # after the back-off: well inside the grip window
     rec = run_procedure(sim, "pickup", PICKUP_STEPS + 2)
     assert event_steps(rec, "pickup_attempt") == [0]
     assert event_steps(rec, "pickup_success") == [OUTCOME_STEP]
     assert sum(ev.sum() for ev, *_ in rec) == 2
     busy = [info["busy"] for _, info, _, _ in rec]
     assert busy == [True] * PICKUP_STEPS + [False] * 2
-    assert rec[0][2]["x"] == pytest.approx(290.0)             # backed off 10 mm in the first step
+    assert rec[0][2]["x"] == pytest.approx(300.0 - BACKOFF)   # backed off in the first step
     holding = [st["holding"] for _, _, st, _ in rec]
     assert holding == [False] * OUTCOME_STEP + [True] * (PICKUP_STEPS + 2 - OUTCOME_STEP)
     barrier = [obs[8] for *_, obs in rec]
     assert barrier == [0.0] * OUTCOME_STEP + [1.0] * (PICKUP_STEPS + 2 - OUTCOME_STEP)
     st = rec[-1][2]
-    assert (st["target_x"], st["target_y"]) == pytest.approx((290.0 + 50.0, 175.0))   # at the head
+    assert (st["target_x"], st["target_y"]) == pytest.approx((300.0 - BACKOFF + HEAD, 175.0))   # at the head
     assert st["target_state"] == "gripped"
 
 
 def test_held_target_follows_the_head_and_is_not_seen():
     sim = make_sim()
-    local_target(sim, 42.0, 0.0)
+    local_target(sim, GRIP_OX, 0.0)
     run_procedure(sim, "pickup", PICKUP_STEPS)
     sim.step([1, 3, 0, 0])                          # turn left 4 deg, lateral 0.2
     st = sim.state()
     h = math.radians(st["heading_deg"])
-    assert (st["target_x"], st["target_y"]) == pytest.approx((st["x"] + 50 * math.cos(h), st["y"] + 50 * math.sin(h)))
+    assert (st["target_x"], st["target_y"]) == pytest.approx((st["x"] + HEAD * math.cos(h),
+                                                              st["y"] + HEAD * math.sin(h)))
     res = sim.step([3, 3, 1, 0])                    # pick-up while holding: ignored, the robot drives
     assert res.events.sum() == 0 and not res.info["busy"][0] and res.info["holding"][0]
     assert math.isnan(res.info["target_gap_mm"][0])
@@ -97,10 +113,10 @@ def test_pickup_with_nothing_in_reach():
     assert sum(ev.sum() for ev, *_ in rec) == 2 and not rec[-1][2]["holding"]
 
 
-@pytest.mark.parametrize("ox", [70.0])                # after back-off 80: beyond the tips + radius (75.5)
-def test_target_beyond_the_fingers_is_nothing(ox):
+@pytest.mark.parametrize("beyond", [4.5])            # after the back-off: this far beyond the tips + radius
+def test_target_beyond_the_fingers_is_nothing(beyond):
     sim = make_sim()
-    local_target(sim, ox, 0.0)
+    local_target(sim, TIP + r + beyond - BACKOFF, 0.0)
     before = sim.state()
     rec = run_procedure(sim, "pickup", PICKUP_STEPS)
     assert event_steps(rec, "pickup_nothing") == [OUTCOME_STEP] and not event_steps(rec, "target_displaced")
@@ -109,7 +125,9 @@ def test_target_beyond_the_fingers_is_nothing(ox):
 
 def test_wall_grasp_when_the_fingers_are_over_a_wall():
     sim = make_sim()
-    sim.place_robot(0, W - R - 5.0, 175, 0)         # after back-off the tips (64 mm) reach 21.5 mm beyond the wall
+    x = W - R - 5.0
+    assert x - BACKOFF + TIP > W                    # after the back-off the tips still reach beyond the wall
+    sim.place_robot(0, x, 175, 0)
     park_target(sim)
     rec = run_procedure(sim, "pickup", PICKUP_STEPS)
     assert event_steps(rec, "wall_grasp") == [OUTCOME_STEP] and event_steps(rec, "pickup_nothing") == [OUTCOME_STEP]
@@ -119,8 +137,8 @@ def test_wall_grasp_when_the_fingers_are_over_a_wall():
 @pytest.mark.parametrize("tip_gap, grasp", [(0.5, True), (1.5, False)])
 def test_wall_grasp_margin(tip_gap, grasp):
     sim = make_sim()
-    x_after = W - 64.0 - tip_gap                    # tips tip_gap mm short of the wall after the back-off
-    sim.place_robot(0, x_after + 10.0, 175, 0)
+    x_after = W - TIP - tip_gap                     # tips tip_gap mm short of the wall after the back-off
+    sim.place_robot(0, x_after + BACKOFF, 175, 0)
     park_target(sim)
     rec = run_procedure(sim, "pickup", PICKUP_STEPS)
     assert bool(event_steps(rec, "wall_grasp")) is grasp
@@ -128,7 +146,7 @@ def test_wall_grasp_margin(tip_gap, grasp):
 
 def test_lowering_onto_the_target_knocks_it_away():
     sim = make_sim()
-    local_target(sim, 40.0, 16.0)                    # after back-off (50, 16): under the left finger
+    local_target(sim, HEAD - BACKOFF, HALF_OPENING)  # after back-off (HEAD, HALF_OPENING): under the left finger
     before = sim.state()
     rec = run_procedure(sim, "pickup", PICKUP_STEPS)
     assert event_steps(rec, "target_displaced") == [OUTCOME_STEP]
@@ -140,10 +158,11 @@ def test_lowering_onto_the_target_knocks_it_away():
 
 def test_palm_bar_knock_and_closing_badly():
     sim = make_sim(**{"pickup.backoff_mm": 0.0})
-    local_target(sim, 45.0, 0.0)                     # the disc reaches x = 33.5 < 36: the palm bar lands on it
+    local_target(sim, PALM + r - 2.5, 0.0)           # the disc reaches 2.5 mm behind PALM: the palm bar lands on it
     rec = run_procedure(sim, "pickup", PICKUP_STEPS)
     assert event_steps(rec, "target_displaced") == [OUTCOME_STEP]
-    local_target(sim, 60.0, 0.0)                     # in the slot but 10 mm past the head (tolerance 6)
+    assert HEAD + TOL + 4.0 < TIP + r                # still in the slot
+    local_target(sim, HEAD + TOL + 4.0, 0.0)         # in the slot but 4 mm beyond the grasp tolerance
     rec = run_procedure(sim, "pickup", PICKUP_STEPS)
     assert event_steps(rec, "target_displaced") == [OUTCOME_STEP] and not event_steps(rec, "pickup_success")
 
@@ -185,7 +204,10 @@ def test_graspable_flag_predicts_the_outcome():
     sim = make_sim()
     seen = {True: 0, False: 0}
     for _ in range(150):
-        ox, oy = rng.uniform(39.5, 50.0), rng.uniform(-8.0, 8.0)
+        # from just clear of the body to 4 mm beyond the grasp tolerance (after the back-off), and 3.5 mm
+        # either side beyond the lateral fit
+        ox = rng.uniform(R + r + 0.5, HEAD + TOL + 4.0 - BACKOFF)
+        oy = rng.uniform(-(HALF_OPENING - r + 3.5), HALF_OPENING - r + 3.5)
         local_target(sim, ox, oy)
         flag = bool(sim.step([STAY, STAY, 0, 0]).info["graspable"][0])
         rec = run_procedure(sim, "pickup", PICKUP_STEPS)
@@ -210,13 +232,13 @@ def test_release_inside_drops_at_the_head():
     assert [info["busy"] for _, info, _, _ in rec] == [True] * RELEASE_STEPS + [False]
     st = rec[-1][2]
     h = math.radians(30)
-    assert (st["target_x"], st["target_y"]) == pytest.approx((300 + 50 * math.cos(h), 175 + 50 * math.sin(h)))
+    assert (st["target_x"], st["target_y"]) == pytest.approx((300 + HEAD * math.cos(h), 175 + HEAD * math.sin(h)))
     assert st["target_state"] == "floor" and st["targets_outside"] == 0 and st["targets_placed"] == 1
 
 
 def test_release_just_inside_the_wall_is_pulled_in():
     sim = make_sim()
-    hold_at(sim, W - 50.5, 175, 0)                   # the head 0.5 mm inside the wall
+    hold_at(sim, W - HEAD - 0.5, 175, 0)             # the head 0.5 mm inside the wall
     rec = run_procedure(sim, "release", RELEASE_STEPS)
     assert event_steps(rec, "release_inside") == [DROP_STEP]
     assert rec[-1][2]["target_x"] == pytest.approx(W - r)
@@ -240,7 +262,7 @@ def test_every_target_released_outside_is_counted_once_and_replaced():
     sim = make_sim()
     sim.place_robot(0, 300, 175, 0)
     for n in range(1, 6):
-        local_target(sim, 42.0, 0.0)
+        local_target(sim, GRIP_OX, 0.0)
         run_procedure(sim, "pickup", PICKUP_STEPS)
         assert sim.state()["holding"]
         sim.place_robot(0, W - R - 1.0, 100.0 + 20 * n, 0.0)
@@ -294,7 +316,9 @@ def test_pickup_geometry_matches_the_mock_gripper():
     P = world_params(quiet_world())
     rng = np.random.default_rng(3)
     counts = {}
-    for ox, oy in rng.uniform([20.0, -35.0], [85.0, 35.0], size=(4000, 2)):
+    reach_x = TIP + rr + 9.5                        # a margin beyond everything the gripper can touch
+    reach_y = HALF_OPENING + THICK + rr + 3.5
+    for ox, oy in rng.uniform([20.0, -reach_y], [reach_x, reach_y], size=(4000, 2)):
         if math.hypot(ox, oy) < R + rr:
             continue
         rects = geom.rectangles(0.0)
@@ -313,4 +337,5 @@ def test_pickup_geometry_matches_the_mock_gripper():
         counts[expected] = counts.get(expected, 0) + 1
     assert all(counts.get(k, 0) > 20 for k in (OUT_KNOCK, OUT_SUCCESS, OUT_BADLY, OUT_NOTHING))
     # and a footprint over a wall is a wall grasp, whatever the target
-    assert pickup_outcome(W - 40.0, 175.0, 1.0, 0.0, W - 40.0 + 50.0, 175.0, P) == OUT_WALL
+    assert W - 40.0 + TIP > W                      # the tips reach beyond the wall
+    assert pickup_outcome(W - 40.0, 175.0, 1.0, 0.0, W - 40.0 + HEAD, 175.0, P) == OUT_WALL
