@@ -81,7 +81,7 @@ class JudgeRules:
     """
 
     barrier_threshold: int = 100
-    release_front: int = 450
+    release_front: int = 40     #: the head is 32.5 mm beyond the body: any wall in view (docs/harness.md)
     wall_ahead: int = 200
     wall_ahead_count: int = 3
     contact_on: int = 1000

@@ -21,6 +21,7 @@ QUIET = [5, 3, 8, 6, 2, 4, 1, 1]
 WALL_AHEAD = [300, 700, 1023, 1023, 650, 250, 0, 0]      # a wall: wide, six front sensors lit
 TARGET_AHEAD = [5, 40, 900, 880, 30, 4, 0, 0]            # the small target: two front sensors
 OBLIQUE_WALL = [2, 5, 307, 894, 969, 4, 2, 3]            # a wall at 60 degrees (front sensors unequal)
+STEEP_WALL = [2, 5, 21, 640, 1010, 480, 2, 3]            # steeper still: s2 reads the floor
 
 
 def kinds(events):
@@ -83,9 +84,12 @@ def test_release_outcome_comes_from_the_sensors_at_the_trigger():
     assert kinds(j.on_release_drop(0, 107)) == ["release_outside"]
     j.on_release_start(1, 200, QUIET)
     assert kinds(j.on_release_drop(1, 207)) == ["release_inside"]
-    # documented limit: a wall seen at a slant (one front sensor low) is judged inside
+    # a wall at a slant with both front sensors seeing it: outside (the head is 32.5 mm beyond the body)
     j.on_release_start(2, 300, OBLIQUE_WALL)
-    assert kinds(j.on_release_drop(2, 307)) == ["release_inside"]
+    assert kinds(j.on_release_drop(2, 307)) == ["release_outside"]
+    # documented limit: a wall so slanted that one front sensor reads the floor is judged inside
+    j.on_release_start(3, 400, STEEP_WALL)
+    assert kinds(j.on_release_drop(3, 407)) == ["release_inside"]
 
 
 def test_wall_contact_is_one_event_per_episode_with_hysteresis():
