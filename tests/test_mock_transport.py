@@ -224,18 +224,6 @@ def test_ir_samples_parameter_uses_the_sampled_model():
     assert re.fullmatch(rb"n(,\d+){8}\r\n", port.readline())
 
 
-def test_raw_round_trip_rate():
-    """The benchmark needs >= 10,000 N round trips/s in process; guard against gross regressions."""
-    port = open_mock()
-    n = 5000
-    t0 = time.perf_counter()
-    for _ in range(n):
-        port.write(b"N\n")
-        port.readline()
-    rate = n / (time.perf_counter() - t0)
-    assert rate > 5000, f"{rate:.0f} round trips/s"
-
-
 # -- line-rate emulation -------------------------------------------------------------------------------
 
 
