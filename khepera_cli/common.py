@@ -58,6 +58,10 @@ def resolve_port(port: Optional[str]) -> str:
     return DEFAULT_MOCK_URL
 
 
+#: The shortest reply timeout in real seconds on a time-scaled port (see open_robot).
+MIN_REAL_TIMEOUT_S = 0.05
+
+
 def open_robot(
     port: Optional[str],
     baud: int = 38400,
@@ -73,9 +77,13 @@ def open_robot(
 
     url = resolve_port(port)
     settings = SerialSettings(baudrate=baud, stopbits=stopbits)
-    link_config = LinkConfig(retries=retries, reply_timeout=timeout)
     # mock:// brings its own (virtual) clock; anything else runs on the real one, scaled for a fast mock
     clock = None if url.startswith("mock://") else SystemClock(time_scale=time_scale)
+    if clock is not None:
+        # --timeout counts robot seconds; host scheduling jitter counts real ones: never wait less than
+        # MIN_REAL_TIMEOUT_S of real time for a reply (at --time-scale 40 the default 0.5 s is 12.5 ms)
+        timeout = max(timeout, MIN_REAL_TIMEOUT_S * clock.time_scale)
+    link_config = LinkConfig(retries=retries, reply_timeout=timeout)
     return Khepera.open(
         url, settings, link_config=link_config, clock=clock, require_gripper=require_gripper
     )

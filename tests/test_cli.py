@@ -107,3 +107,16 @@ def test_demo_quick_runs_on_a_pty(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "square done, motors stopped" in proc.stdout
     assert "$ khepera info --port /dev/" in proc.stdout
+
+
+@pytest.mark.pty
+def test_reply_timeout_never_shorter_than_50_ms_of_real_time(pty_mock):
+    """--timeout counts robot seconds; on a time-scaled port it is raised to 50 ms of real time."""
+    from khepera_cli.common import MIN_REAL_TIMEOUT_S, open_robot
+
+    with open_robot(pty_mock.port, timeout=0.5, time_scale=40.0) as robot:
+        assert robot.link.config.reply_timeout == pytest.approx(MIN_REAL_TIMEOUT_S * 40.0)
+    with open_robot(pty_mock.port, timeout=0.5, time_scale=5.0) as robot:
+        assert robot.link.config.reply_timeout == 0.5          # already longer than 50 ms real
+    with open_robot("mock://?seed=0", timeout=0.5, time_scale=40.0) as robot:
+        assert robot.link.config.reply_timeout == 0.5          # virtual time: no host jitter to absorb
