@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-slow test-all bench tables clean
+.PHONY: demo replicate test test-slow test-all bench tables clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -15,6 +15,11 @@ $(STAMP): pyproject.toml
 ## make demo: the pipeline end to end on the built-in mock robot, served on a pty
 demo: $(STAMP)
 	$(VENV)/bin/khepera demo
+
+## make replicate: the paper's replication in one command (evolve, test in simulation and on the pty mock robot,
+## report); writes replication/report.md (docs/replication.md); about 14 min with the paper's settings on 2 cores
+replicate: $(STAMP)
+	$(VENV)/bin/khepera replicate --out replication
 
 ## make test: install the test dependencies and run the whole (fast) suite
 test: $(STAMP)

@@ -7,6 +7,10 @@ crash loses at most the cycle under way; the summary is rewritten atomically at 
 
 Cells: numbers as plain decimals; lists (commands, events) joined with ``;``; empty where a value does not
 apply (no IR reading in a procedure cycle, no ground truth on a real robot).
+
+The last three columns, ``true_x``, ``true_y``, ``true_heading`` (mm, mm, degrees; the mock supervisor's pose
+at the end of the cycle), were added after the first logs were written: :func:`read_cycle_log` still reads a
+log with the older header (:data:`CYCLE_COLUMNS_V1`) and gives its rows empty pose cells.
 """
 
 from __future__ import annotations
@@ -21,16 +25,23 @@ from typing import Any, Iterable, Mapping, Optional, Sequence, Union
 
 from evolve.harness_errors import HarnessError
 
-__all__ = ["CYCLE_COLUMNS", "CycleRecord", "CycleLog", "summary_path_for", "read_cycle_log", "write_json_atomic"]
+__all__ = ["CYCLE_COLUMNS", "CYCLE_COLUMNS_V1", "POSE_COLUMNS", "CycleRecord", "CycleLog", "summary_path_for",
+           "read_cycle_log", "write_json_atomic"]
 
 PathLike = Union[str, Path]
 
-CYCLE_COLUMNS: tuple[str, ...] = (
+CYCLE_COLUMNS_V1: tuple[str, ...] = (
     "epoch", "step", "t_s", "cycle_s", "work_s", "serial_s", "jitter_s", "overrun", "phase",
     "s0", "s1", "s2", "s3", "s4", "s5", "s6", "s7", "barrier", "holding",
     "y_left", "y_right", "y_pickup", "y_release", "left_state", "right_state", "left_speed", "right_speed",
     "commands", "failed", "judge_events", "truth_events", "keys", "note",
 )
+"""The columns of the first logs (before the ground-truth pose); :func:`read_cycle_log` still reads them."""
+
+POSE_COLUMNS: tuple[str, ...] = ("true_x", "true_y", "true_heading")
+"""The mock supervisor's true pose at the end of the cycle (mm, mm, degrees CCW from +x); empty without one."""
+
+CYCLE_COLUMNS: tuple[str, ...] = CYCLE_COLUMNS_V1 + POSE_COLUMNS
 """Columns of the cycle CSV, in order (docs/harness.md, "The log")."""
 
 
@@ -42,6 +53,8 @@ class CycleRecord:
     ``cycle_s`` from this cycle's start to the next one's, ``work_s`` the part spent before the wait
     (serial traffic and the network), ``serial_s`` the part spent in serial transactions, ``jitter_s`` how
     late the cycle started against its schedule. ``overrun`` is true when ``work_s`` exceeded the period.
+    ``true_pose`` is the mock supervisor's (x mm, y mm, heading degrees) read once at the end of the cycle,
+    None on a real robot.
     """
 
     epoch: int
@@ -65,6 +78,7 @@ class CycleRecord:
     truth_events: list[str] = field(default_factory=list)
     keys: int = 0
     note: str = ""
+    true_pose: Optional[tuple[float, float, float]] = None
 
     def row(self) -> list[str]:
         """The CSV cells, in :data:`CYCLE_COLUMNS` order."""
@@ -72,6 +86,7 @@ class CycleRecord:
         y = list(self.outputs) if self.outputs is not None else [None] * 4
         st = self.states if self.states is not None else (None, None)
         sp = self.speeds if self.speeds is not None else (None, None)
+        pose = self.true_pose if self.true_pose is not None else (None, None, None)
         cells: list[Any] = [
             self.epoch, self.step, _num(self.t_s), _num(self.cycle_s), _num(self.work_s), _num(self.serial_s),
             _num(self.jitter_s), int(bool(self.overrun)), self.phase,
@@ -79,6 +94,7 @@ class CycleRecord:
             *(_num(v, 5) for v in y), st[0], st[1], sp[0], sp[1],
             ";".join(self.commands), self.failed, ";".join(self.judge_events), ";".join(self.truth_events),
             self.keys or "", self.note,
+            _num(pose[0], 3), _num(pose[1], 3), _num(pose[2], 3),
         ]
         return ["" if c is None else str(c) for c in cells]
 
@@ -176,19 +192,30 @@ class CycleLog:
 
 
 def read_cycle_log(path: PathLike) -> list[dict[str, str]]:
-    """The rows of a cycle CSV as dicts (for tests and analysis); checks the header."""
+    """The rows of a cycle CSV as dicts with every key of :data:`CYCLE_COLUMNS` (for tests and analysis).
+
+    Checks the header: the current one, or the first logs' (:data:`CYCLE_COLUMNS_V1`, no pose columns), whose
+    rows get empty ``true_x``, ``true_y``, ``true_heading`` cells. Anything else is refused.
+    """
     with open(path, newline="", encoding="utf-8") as f:
         reader = csv.reader(f)
         try:
             header = next(reader)
         except StopIteration:
             raise HarnessError(f"{path}: empty cycle log") from None
-        if tuple(header) != CYCLE_COLUMNS:
+        if tuple(header) == CYCLE_COLUMNS:
+            columns, missing = CYCLE_COLUMNS, ()
+        elif tuple(header) == CYCLE_COLUMNS_V1:
+            columns, missing = CYCLE_COLUMNS_V1, POSE_COLUMNS
+        else:
             raise HarnessError(f"{path}: not a cycle log (unexpected header)")
         rows: Iterable[list[str]] = reader
         out = []
         for i, cells in enumerate(rows, start=2):
-            if len(cells) != len(CYCLE_COLUMNS):
-                raise HarnessError(f"{path}: line {i}: {len(cells)} cells, expected {len(CYCLE_COLUMNS)}")
-            out.append(dict(zip(CYCLE_COLUMNS, cells)))
+            if len(cells) != len(columns):
+                raise HarnessError(f"{path}: line {i}: {len(cells)} cells, expected {len(columns)}")
+            row = dict(zip(columns, cells))
+            for name in missing:
+                row[name] = ""
+            out.append(row)
         return out

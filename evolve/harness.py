@@ -543,9 +543,11 @@ class DownloadRun:
         return True
 
     def _after_cycle(self, rec: CycleRecord) -> None:
-        """Ground truth, the operator's keys, and a target put back after a release outside."""
+        """Ground truth (events and the true pose, read once), the operator's keys, a target put back."""
         if self.truth is not None:
             new = self.truth.poll()
+            pose = self.truth.pose()
+            rec.true_pose = (float(pose["x"]), float(pose["y"]), float(pose["heading"]))
             for ev in new:
                 kind = ev["kind"]
                 rec.truth_events.append(kind)
@@ -560,8 +562,7 @@ class DownloadRun:
                 if target is not None:
                     target.truth.append(kind)
             if any(e["kind"] == RELEASE_OUTSIDE for e in new) and not isinstance(self.placer, NoPlacement):
-                pose = self.truth.pose()
-                x, y = spawn_target_xy(self.world, self._rng, (pose["x"], pose["y"], pose["heading"]))
+                x, y = spawn_target_xy(self.world, self._rng, rec.true_pose)
                 rec.note = (rec.note + "; " if rec.note else "") + self.placer.replace_target(x, y)
         presses = self.keys.poll()
         if presses:

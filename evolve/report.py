@@ -22,7 +22,8 @@ from evolve.genome import Genome, load_genome
 from evolve.io import atomic_write_text, ensure_dir
 from evolve.run import Run, read_stats
 
-__all__ = ["PAPER", "METRICS", "Report", "ReplicateTest", "paper_test", "summarise", "write_report", "markdown_table"]
+__all__ = ["PAPER", "METRICS", "Report", "ReplicateTest", "paper_test", "summarise", "write_report", "markdown_table",
+           "plot_curves"]
 
 PathLike = Union[str, Path]
 
@@ -131,12 +132,15 @@ def markdown_table(tests: Sequence[ReplicateTest], summary: dict[str, tuple[floa
     return "\n".join(lines) + f"\n\nPer life of {epochs} epochs x {steps} steps.\n"
 
 
-def _curves(stats: list[dict[str, np.ndarray]], out: Path) -> list[Path]:
+def plot_curves(stats: Sequence[dict[str, np.ndarray]], out: PathLike) -> list[Path]:
+    """``fitness.png``, ``components.png`` and ``released.png`` in ``out`` from the replicates' stats.csv
+    (:func:`evolve.run.read_stats`); returns the files written."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    out = Path(out)
     written = []
     n = min(len(s["generation"]) for s in stats)
     gens = np.arange(n)
@@ -224,7 +228,7 @@ def write_report(run_dir: PathLike, out: PathLike, *, tables: Optional[PathLike]
             unfinished.append(r)
     tests = paper_test(run, genomes, seed=seed, epochs=epochs, steps=steps, trials=trials)
     summary = summarise(tests)
-    figures = _curves(stats, out)
+    figures = plot_curves(stats, out)
     md = [f"# Report of run `{run.spec.name or Path(run_dir).name}`", "",
           f"Seed {run.spec.seed}, {run.spec.replicates} replicates x {run.spec.ga.generations} generations, "
           f"population {run.spec.ga.population}, mutation rate {run.spec.ga.mutation_rate:g}, "

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from khepera_cli import calibrate_cmd, download_cmd, evolve_cmd, mock_cmd, simulate_cmd, tables_cmd
+from khepera_cli import calibrate_cmd, download_cmd, evolve_cmd, mock_cmd, replicate_cmd, simulate_cmd, tables_cmd
 from khepera_cli import demo as demo_cmd
 from khepera_cli import info as info_cmd
 
@@ -26,6 +26,7 @@ app.command("evolve")(evolve_cmd.evolve)
 app.command("report")(evolve_cmd.report)
 app.command("download")(download_cmd.download)
 app.command("compare")(download_cmd.compare)
+app.command("replicate")(replicate_cmd.replicate)
 app.command("demo")(demo_cmd.demo)
 
 

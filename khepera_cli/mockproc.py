@@ -21,10 +21,16 @@ class MockServeError(RuntimeError):
 
 @dataclass
 class MockProcess:
-    """A running ``khepera mock serve``; use as a context manager (stops it on exit)."""
+    """A running ``khepera mock serve``; use as a context manager (stops it on exit).
+
+    ``new_session=True`` starts the server in its own session, so that a Ctrl-C typed in the terminal reaches
+    only the host command, which can then stop the robot's motors over a line that still works before it
+    stops the server.
+    """
 
     args: Sequence[str] = ()
     startup_timeout: float = 20.0
+    new_session: bool = False
     proc: Optional[subprocess.Popen] = field(default=None, init=False)
     port: str = field(default="", init=False)
     supervisor_path: str = field(default="", init=False)
@@ -32,7 +38,8 @@ class MockProcess:
     def start(self) -> "MockProcess":
         cmd = [sys.executable, "-m", "khepera_cli.main", "mock", "serve", *self.args]
         self.proc = subprocess.Popen(
-            cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, stdin=subprocess.DEVNULL, bufsize=0
+            cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, stdin=subprocess.DEVNULL, bufsize=0,
+            start_new_session=self.new_session,
         )
         self._buf = b""
         self.port = self._readline()

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from conftest import shared_samples
-from evolve.cyclelog import CYCLE_COLUMNS, CycleLog, CycleRecord, read_cycle_log, summary_path_for
+from evolve.cyclelog import (CYCLE_COLUMNS, CYCLE_COLUMNS_V1, POSE_COLUMNS, CycleLog, CycleRecord, read_cycle_log,
+                             summary_path_for)
 from evolve.errors import GenomeError
 from evolve.harness_errors import HarnessError
 from evolve.harness_genome import HarnessGenome, find_run_manifest, load_harness_genome
@@ -41,6 +42,36 @@ def test_each_row_is_on_disk_as_soon_as_it_is_written(tmp_path):
     log.close()  # idempotent
 
 
+def test_the_true_pose_goes_in_the_last_three_columns_and_is_empty_without_a_supervisor(tmp_path):
+    assert CYCLE_COLUMNS[-3:] == POSE_COLUMNS == ("true_x", "true_y", "true_heading")
+    assert CYCLE_COLUMNS[:-3] == CYCLE_COLUMNS_V1
+    log = CycleLog(tmp_path / "run.csv")
+    log.write(CycleRecord(0, 0, t_s=0.0, true_pose=(123.4567891, 45.0, 359.25)))
+    log.write(CycleRecord(0, 1, t_s=0.1))  # a real robot: no supervisor, no pose
+    log.close()
+    header = (tmp_path / "run.csv").read_text().splitlines()[0]
+    assert header.endswith(",note,true_x,true_y,true_heading")
+    rows = read_cycle_log(tmp_path / "run.csv")
+    assert (rows[0]["true_x"], rows[0]["true_y"], rows[0]["true_heading"]) == ("123.457", "45", "359.25")
+    assert (rows[1]["true_x"], rows[1]["true_y"], rows[1]["true_heading"]) == ("", "", "")
+
+
+def test_a_log_with_the_old_header_is_still_read_with_empty_pose_cells(tmp_path):
+    old = tmp_path / "old.csv"
+    cells = ["0", "3", "0.3"] + [""] * (len(CYCLE_COLUMNS_V1) - 4) + ["a note"]
+    old.write_text(",".join(CYCLE_COLUMNS_V1) + "\n" + ",".join(cells) + "\n")
+    rows = read_cycle_log(old)
+    assert len(rows) == 1 and rows[0]["step"] == "3" and rows[0]["note"] == "a note"
+    assert set(rows[0]) == set(CYCLE_COLUMNS) and rows[0]["true_x"] == rows[0]["true_heading"] == ""
+    # an old-header log whose rows carry the new cells is malformed, and so is a new header with old rows
+    old.write_text(",".join(CYCLE_COLUMNS_V1) + "\n" + ",".join(cells + ["1", "2", "3"]) + "\n")
+    with pytest.raises(HarnessError, match="line 2: 36 cells, expected 33"):
+        read_cycle_log(old)
+    old.write_text(",".join(CYCLE_COLUMNS) + "\n" + ",".join(cells) + "\n")
+    with pytest.raises(HarnessError, match="line 2: 33 cells, expected 36"):
+        read_cycle_log(old)
+
+
 def test_summary_is_written_beside_the_log_atomically(tmp_path):
     log = CycleLog(tmp_path / "a.csv")
     assert log.summary_path == tmp_path / "a.json" == summary_path_for(tmp_path / "a.csv")
@@ -64,6 +95,11 @@ def test_read_cycle_log_rejects_another_csv(tmp_path):
     (tmp_path / "y.csv").write_text(",".join(CYCLE_COLUMNS) + "\n1,2\n")
     with pytest.raises(HarnessError, match="line 2"):
         read_cycle_log(tmp_path / "y.csv")
+    # a header that is neither the current nor the old one: a partial pose, or the columns out of order
+    for header in (CYCLE_COLUMNS[:-1], CYCLE_COLUMNS_V1 + ("true_y", "true_x", "true_heading")):
+        (tmp_path / "z.csv").write_text(",".join(header) + "\n")
+        with pytest.raises(HarnessError, match="not a cycle log"):
+            read_cycle_log(tmp_path / "z.csv")
 
 
 # ------------------------------------------------------------------------------------------ genomes

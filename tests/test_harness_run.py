@@ -144,6 +144,30 @@ def test_start_positions_follow_the_simulators_rule_and_the_supervisor_places_th
     robot2.close()
 
 
+def test_each_cycle_logs_the_supervisors_true_pose(tables, tmp_path):
+    robot, sup, r, s, rows = run(tables, tmp_path, random_weights(1, DRIVER)[0], epochs=2, steps=60, seed=5)
+    end_pose = sup.pose()
+    world = sup.world()
+    robot.close()
+    cyc = cycles(rows)
+    poses = np.array([[float(c["true_x"]), float(c["true_y"]), float(c["true_heading"])] for c in cyc])
+    assert poses.shape == (120, 3)
+    radius, w, h = world["robot"]["radius"], world["arena"]["width"], world["arena"]["height"]
+    assert np.all((poses[:, 0] >= radius - 1) & (poses[:, 0] <= w - radius + 1))
+    assert np.all((poses[:, 1] >= radius - 1) & (poses[:, 1] <= h - radius + 1))
+    assert np.all((poses[:, 2] >= 0) & (poses[:, 2] < 360))
+    # the robot drives: the pose changes from cycle to cycle, and each epoch's first cycle ends within one
+    # cycle's travel (at most 12 speed units = 96 mm/s, 9.6 mm) of where the supervisor placed it
+    assert np.count_nonzero(np.hypot(*np.diff(poses[:60, :2], axis=0).T) > 0.1) > 30
+    for e, start in enumerate(s["per_epoch"]):
+        first = poses[60 * e]
+        assert math.hypot(first[0] - start["start"]["x"], first[1] - start["start"]["y"]) < 12.0
+    # the last cycle's pose is the robot's when the run ended (the motors were stopped then)
+    assert math.hypot(poses[-1, 0] - end_pose["x"], poses[-1, 1] - end_pose["y"]) < 5.0
+    # prepare and end rows carry no pose
+    assert all(row["true_x"] == "" for row in rows if row["phase"] in ("prepare", "end"))
+
+
 def test_same_seed_same_run(tables, tmp_path):
     w = random_weights(1, PICKER)[0]
     runs = []

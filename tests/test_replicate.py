@@ -1,0 +1,356 @@
+"""`khepera replicate`: a tiny replication through the real command, its files and report checked against the
+logs and a re-run of the simulator; bad inputs; the real set left out; Ctrl-C on the robot."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from conftest import REPO, shared_samples
+from evolve.cyclelog import POSE_COLUMNS, CycleLog, CycleRecord, read_cycle_log
+from evolve.harness_errors import HarnessError
+
+KINDS = ("pickup_attempt", "pickup_success", "pickup_nothing", "wall_grasp", "release_outside", "release_inside",
+         "wall_contact", "target_displaced")
+TINY = ["--replicates", "2", "--generations", "3", "--epochs", "1", "--steps", "60", "--time-scale", "20"]
+PNGS = ("fitness.png", "components.png", "released.png", "trajectory-sim.png", "trajectory-robot.png")
+
+
+def _env():
+    return {k: v for k, v in os.environ.items() if k != "KHEPERA_PORT"}
+
+
+def khepera(*args, timeout=300):
+    return subprocess.run([sys.executable, "-m", "khepera_cli.main", *map(str, args)], capture_output=True, text=True,
+                          timeout=timeout, env=_env(), cwd=REPO)
+
+
+def one_error_line(output: str) -> str:
+    lines = [ln for ln in output.splitlines() if ln.startswith("error:")]
+    assert len(lines) == 1, output
+    assert "Traceback" not in output
+    return lines[0]
+
+
+# ------------------------------------------------------------------------------------------ the tiny run
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    if os.name != "posix":
+        pytest.skip("the mock robot is served on a pty (POSIX)")
+    samples = shared_samples()
+    out = tmp_path_factory.mktemp("rep") / "out"
+    t0 = time.monotonic()
+    proc = khepera("replicate", "--out", out, "--real-samples", samples, *TINY)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    return out, proc, time.monotonic() - t0, samples
+
+
+def _number(cell: str) -> float:
+    cell = cell.strip()
+    if cell == "n/a":
+        return math.nan
+    return float(cell.split()[0])
+
+
+def report_rows(report: str, label: str, heading: str) -> dict[str, list[str]]:
+    """The rows of one table of a set's section: first cell -> the other cells."""
+    section = report.split(f"## Table set `{label}`", 1)[1].split("\n## ", 1)[0]
+    table = section.split(heading, 1)[1]
+    rows = {}
+    for line in table.splitlines():
+        if line.startswith("| ") and not line.startswith("| replicate"):
+            cells = [c.strip() for c in line.strip().strip("|").split("|")]
+            rows[cells[0].replace(" (best)", "")] = cells[1:]
+        elif rows and not line.startswith("|"):
+            break
+    return rows
+
+
+def metrics(events) -> list[float]:
+    """The paper's five figures from event counts, computed here (not by the package)."""
+    att, nothing = events["pickup_attempt"], events["pickup_nothing"]
+    out_, in_ = events["release_outside"], events["release_inside"]
+    return [out_, 100.0 * nothing / att if att else math.nan, 100.0 * in_ / (in_ + out_) if in_ + out_ else math.nan,
+            events["wall_grasp"], events["wall_contact"]]
+
+
+def same(a: float, b: float, tol: float) -> bool:
+    return (math.isnan(a) and math.isnan(b)) or abs(a - b) <= tol
+
+
+@pytest.mark.pty
+def test_the_tiny_replication_writes_every_file(tiny):
+    out, proc, wall, _ = tiny
+    assert wall < 45
+    assert (out / "report.md").is_file()
+    for label in ("mock", "real"):
+        d = out / label
+        for f in ("wall.csv", "target.csv", "motor.csv"):
+            assert (d / "tables" / f).is_file()
+        assert json.loads((d / "run" / "run.json").read_text())["replicates"] == 2
+        for r in (0, 1):
+            assert (d / "run" / f"rep{r:02d}" / "best.json").is_file()
+            assert len((d / "run" / f"rep{r:02d}" / "stats.csv").read_text().splitlines()) == 1 + 3
+            summary = json.loads((d / "download" / f"rep{r:02d}" / "run.json").read_text())
+            assert summary["status"] == "completed" and summary["steps_done"] == 60
+            assert summary["placement"] == "supervisor" and summary["ground_truth"] == "mock supervisor"
+            assert summary["time_scale"] == 20.0
+        for png in PNGS:
+            assert (d / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        results = json.loads((d / "results.json").read_text())
+        assert results["label"] == label and len(results["robot"]["runs"]) == 2
+    assert "report:" in proc.stdout
+
+
+@pytest.mark.pty
+def test_the_report_holds_what_the_logs_and_the_simulator_say(tiny):
+    from simulator import Simulator, World, load_tables
+
+    out, _, _, _ = tiny
+    report = (out / "report.md").read_text()
+    for label in ("mock", "real"):
+        rows = report_rows(report, label, "### Simulation and robot, per replicate")
+        tables = load_tables(out / label / "tables")
+        sim = Simulator(tables, World.paper(), n_robots=1)
+        robot_all, sim_all = [], []
+        for r in (0, 1):
+            cells = rows[f"rep{r:02d}"]
+            # the robot: counted here from the cycle log's ground-truth column
+            counts = Counter(k for row in read_cycle_log(out / label / "download" / f"rep{r:02d}" / "run.csv")
+                             for k in row["truth_events"].split(";") if k)
+            robot = metrics({k: counts[k] for k in KINDS})
+            # the simulation: the genome re-run here, 4 lives with seeds 0..3, all on stream 0
+            weights = json.loads((out / label / "run" / f"rep{r:02d}" / "best.json").read_text())["weights"]
+            total = Counter()
+            for seed in range(4):
+                res = sim.evaluate(np.array([weights]), epochs=1, steps=60, seed=seed, stream_ids=[0])
+                total.update({k: int(v[0]) for k, v in res.totals().items()})
+            simulated = metrics({k: total[k] / 4 for k in KINDS})
+            for j in range(5):
+                assert same(_number(cells[2 * j]), simulated[j], 0.051), (label, r, j, cells, simulated)
+                assert same(_number(cells[2 * j + 1]), robot[j], 0.051), (label, r, j, cells, robot)
+            robot_all.append(robot)
+            sim_all.append(simulated)
+        mean = rows["**mean**"]
+        for j in (0, 3, 4):  # counts: the mean over the two replicates
+            assert _number(mean[2 * j]) == pytest.approx(np.mean([s[j] for s in sim_all]), abs=0.006)
+            assert _number(mean[2 * j + 1]) == pytest.approx(np.mean([s[j] for s in robot_all]), abs=0.006)
+        assert "paper" in rows and rows["paper"][0] == "6.60" and rows["paper"][1].startswith("best 6")
+        # the judge's figures and the loop's overruns, beside
+        judge = report_rows(report, label, "### On the robot: the harness judge")
+        for r in (0, 1):
+            s = json.loads((out / label / "download" / f"rep{r:02d}" / "run.json").read_text())
+            cells = judge[f"rep{r:02d}"]
+            assert cells[0] == "completed"
+            assert _number(cells[1]) == s["judge_events"]["release_outside"]
+            assert cells[-2] == f"{s['timing']['overruns']} / 60"
+    # both sets side by side, with the paper's figures
+    final = report.split("## The table sets side by side", 1)[1]
+    assert "| | mock: sim | mock: robot | real: sim | real: robot | paper: sim | paper: robot |" \
+        in final.replace("|  |", "| |")
+    assert "| objects released outside |" in final
+
+
+@pytest.mark.pty
+def test_the_report_says_how_it_was_made_and_the_real_set_takes_the_mock_motor_table(tiny):
+    from calibration.sam import import_sam
+    from calibration.tables import load_ir_table
+
+    out, _, _, samples = tiny
+    report = (out / "report.md").read_text()
+    assert "khepera replicate --out" in report and "--generations 3" in report
+    assert re.search(r"machine: \d+ cores", report)
+    assert "seed S = 0" in report and "time scale 20" in report
+    for label in ("mock", "real"):
+        sha = json.loads((out / label / "run" / "run.json").read_text())["tables"]["sha256"]
+        assert f"`{label}` sha256 `{sha}`" in report
+    assert re.search(r"\| mock \| \d+\.\d \| \d+\.\d \| \d+\.\d \| \d+\.\d \| \d+\.\d \|", report)
+    assert "motor.sam is not used" in report and "computed from ideal kinematics" in report
+    # the real IR tables are calibration's own import of the .sam files; the motor table is the mock's
+    assert (out / "real" / "tables" / "motor.csv").read_bytes() == (out / "mock" / "tables" / "motor.csv").read_bytes()
+    wall = load_ir_table(out / "real" / "tables" / "wall.csv")
+    assert np.array_equal(wall.mean, import_sam(samples / "wall.sam", object="wall").mean)
+    target = load_ir_table(out / "real" / "tables" / "target.csv")
+    assert target.object == "target"
+    assert np.array_equal(target.mean, import_sam(samples / "small.sam", object="target").mean)
+
+
+@pytest.mark.pty
+def test_the_robot_logs_carry_the_true_pose_inside_the_arena(tiny):
+    out, _, _, _ = tiny
+    for label in ("mock", "real"):
+        for r in (0, 1):
+            log = out / label / "download" / f"rep{r:02d}" / "run.csv"
+            assert log.read_text().splitlines()[0].endswith(",".join(POSE_COLUMNS))
+            rows = [row for row in read_cycle_log(log) if row["phase"] not in ("prepare", "end", "placement")]
+            assert len(rows) == 60
+            xy = np.array([[float(row["true_x"]), float(row["true_y"])] for row in rows])
+            heading = np.array([float(row["true_heading"]) for row in rows])
+            assert np.all((xy[:, 0] > 0) & (xy[:, 0] < 600) & (xy[:, 1] > 0) & (xy[:, 1] < 350))
+            assert np.all((heading >= 0) & (heading < 360))
+
+
+# ------------------------------------------------------------------------------------------ bad inputs
+
+runner = CliRunner()
+
+
+def invoke(*args):
+    from khepera_cli.main import app
+
+    return runner.invoke(app, ["replicate", *map(str, args)], env=_env())
+
+
+def bad_sam(folder: Path) -> Path:
+    samples = shared_samples()
+    folder.mkdir()
+    (folder / "wall.sam").write_text("8 180 20 5 2\nTURN 0\n1 2 3\nEND\n")
+    (folder / "small.sam").write_bytes((samples / "small.sam").read_bytes())
+    return folder
+
+
+@pytest.mark.parametrize("case, message", [
+    ("missing tables", "table folder not found"),
+    ("incomplete tables", "missing motor.csv"),
+    ("malformed sam", "wall.sam"),
+    ("missing samples", "--real-samples"),
+    ("out is a file", "exists and is not a folder"),
+    ("out under a file", "cannot write there"),
+    ("zero replicates", "--replicates must be a positive integer"),
+    ("zero time scale", "--time-scale must be a finite number > 0"),
+    ("both real options", "exclude each other"),
+])
+def test_bad_input_is_one_line_exit_1_and_writes_nothing(tmp_path, case, message):
+    out = tmp_path / "out"
+    args: list = ["--out", out, "--no-real"]
+    if case == "missing tables":
+        args += ["--tables", tmp_path / "nope"]
+    elif case == "incomplete tables":
+        (tmp_path / "t").mkdir()
+        for f in ("wall.csv", "target.csv"):
+            (tmp_path / "t" / f).write_text("x")
+        args += ["--tables", tmp_path / "t"]
+    elif case == "malformed sam":
+        args = ["--out", out, "--real-samples", bad_sam(tmp_path / "s")]
+    elif case == "missing samples":
+        args = ["--out", out, "--real-samples", tmp_path / "nowhere"]
+    elif case == "out is a file":
+        out.write_text("x")
+    elif case == "out under a file":
+        (tmp_path / "f").write_text("x")
+        out = tmp_path / "f" / "out"
+        args = ["--out", out, "--no-real"]
+    elif case == "zero replicates":
+        args += ["--replicates", "0"]
+    elif case == "zero time scale":
+        args += ["--time-scale", "0"]
+    elif case == "both real options":
+        args += ["--real-samples", tmp_path]
+    result = invoke(*args)
+    assert result.exit_code == 1, result.output
+    assert message in one_error_line(result.output)
+    if case != "out is a file":
+        assert not out.exists()
+
+
+def test_an_existing_replication_is_not_overwritten_without_force(tmp_path):
+    out = tmp_path / "out"
+    (out / "mock").mkdir(parents=True)
+    (out / "report.md").write_text("an earlier replication")
+    result = invoke("--out", out, "--no-real")
+    assert result.exit_code == 1 and "--force" in one_error_line(result.output)
+    assert (out / "report.md").read_text() == "an earlier replication"
+
+
+def test_absent_samples_leave_the_real_set_out_with_a_notice(tmp_path, monkeypatch):
+    from evolve.replicate import prepare_replication
+
+    monkeypatch.setenv("KHEPERA_SAMPLES_DIR", str(tmp_path / "absent"))
+    prep = prepare_replication(tmp_path / "out")
+    assert [ts.label for ts in prep.table_sets] == ["mock"]
+    assert len(prep.notices) == 1 and "real table set left out" in prep.notices[0]
+    assert str(tmp_path / "absent") in prep.notices[0] and "\n" not in prep.notices[0]
+    assert not (tmp_path / "out" / "real").exists()
+    # with the samples there, both sets
+    monkeypatch.setenv("KHEPERA_SAMPLES_DIR", str(shared_samples()))
+    prep = prepare_replication(tmp_path / "out2")
+    assert [ts.label for ts in prep.table_sets] == ["mock", "real"] and prep.notices == ()
+
+
+# ------------------------------------------------------------------------------------------ the robot plot
+
+
+def test_the_robot_plot_marks_truth_events_where_the_robot_was_and_refuses_a_log_without_pose(tmp_path):
+    from evolve.robot_plot import plot_download_log, read_robot_path
+
+    log = CycleLog(tmp_path / "run.csv")
+    log.write(CycleRecord(0, -1, t_s=0.0, phase="prepare"))
+    for k in range(5):
+        log.write(CycleRecord(0, k, t_s=0.1 * k, true_pose=(100.0 + k, 50.0, 0.0),
+                              truth_events=["pickup_attempt", "pickup_success"] if k == 2 else []))
+    log.write(CycleRecord(1, 0, t_s=1.0, true_pose=(300.0, 200.0, 90.0), truth_events=["release_outside"]))
+    log.close()
+    path = read_robot_path(tmp_path / "run.csv")
+    assert path.epochs == [0, 1] and path.xy[0].shape == (5, 2)
+    assert path.where("pickup_success").tolist() == [[102.0, 50.0, 0.0]]
+    assert path.where("release_outside").tolist() == [[300.0, 200.0, 1.0]]
+    assert path.where("wall_grasp").shape == (0, 3)
+    png = plot_download_log(tmp_path / "run.csv", tmp_path / "t.png")
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    blind = CycleLog(tmp_path / "real.csv")
+    blind.write(CycleRecord(0, 0, t_s=0.0))
+    blind.close()
+    with pytest.raises(HarnessError, match="no ground-truth pose"):
+        plot_download_log(tmp_path / "real.csv", tmp_path / "r.png")
+
+
+# ------------------------------------------------------------------------------------------ Ctrl-C
+
+
+@pytest.mark.pty
+def test_ctrl_c_on_the_robot_exits_130_with_the_motors_stopped(tmp_path):
+    if os.name != "posix":
+        pytest.skip("the mock robot is served on a pty (POSIX)")
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "khepera_cli.main", "replicate", "--out", str(out), "--no-real",
+                             "--replicates", "1", "--generations", "2", "--workers", "1", "--epochs", "1",
+                             "--steps", "3000", "--time-scale", "10"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env(), cwd=REPO)
+    log = out / "mock" / "download" / "rep00" / "run.csv"
+    deadline = time.monotonic() + 60
+    try:
+        while time.monotonic() < deadline:
+            if log.is_file() and len(log.read_text().splitlines()) > 30:
+                break
+            assert proc.poll() is None, proc.communicate()
+            time.sleep(0.1)
+        else:
+            pytest.fail("the robot run did not start in time")
+        proc.send_signal(signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 130, stdout + stderr
+    assert "interrupted: motors stopped" in one_error_line(stderr)
+    summary = json.loads(log.with_suffix(".json").read_text())
+    assert summary["status"] == "interrupted"
+    assert summary["safety"] == {"motors_stopped": True, "gripper_open": True, "arm_up": True}
+    cycles = [r for r in read_cycle_log(log) if r["phase"] not in ("prepare", "end", "placement")]
+    assert 20 < summary["steps_done"] == len(cycles) < 3000
+    assert not (out / "report.md").exists()
