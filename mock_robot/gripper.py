@@ -132,6 +132,13 @@ class Gripper:
         """Arm down, or resting on a wall after being sent down (counts for pickup attempts)."""
         return self.is_down() or (self.resting and self.arm_target > self.arm)
 
+    def is_lowering(self) -> bool:
+        """On its way down to gripping height and already below the object's top: a close now is a
+        pick-up attempt (the fingers meet the object as the arm arrives; a host a few ms early must not
+        turn an attempt into an unrecorded grip)."""
+        down_at = self.arm_for_height(self.cfg.arm_down_height)
+        return self.arm_target > self.arm and self.effective_arm_target() >= down_at and self.below_object()
+
     def below_walls(self) -> bool:
         """Finger tips lower than the wall top: the lowered gripper collides with walls."""
         return self.tip_height() < self.cfg.wall_height - 1e-9
@@ -180,7 +187,7 @@ class Gripper:
             # the fingers close symmetrically: a cylinder that sits between them (within the grasp
             # tolerance) when they start closing is pushed onto the axis by the first finger to touch it
             self._close_from = self.fingers
-            if self.is_lowered() and not self.holding:
+            if (self.is_lowered() or self.is_lowering()) and not self.holding:
                 self.attempt = True
                 host._emit(PICKUP_ATTEMPT)
                 if host._footprint_over_wall(1.0):
@@ -246,7 +253,7 @@ class Gripper:
             self._finish_attempt(host, success=True)
             return
         new = min(FINGER_CLOSED, self.fingers + self.finger_speed * dt)
-        if host._object_on_floor() and self.is_down():
+        if host._object_on_floor() and (self.is_down() or self.is_lowering()):
             ox, oy, r = host._obj_local()
             if geom.graspable(ox, oy, r, min(self.fingers, self._close_from)):
                 stop = geom.finger_pos_for_width(2 * r)

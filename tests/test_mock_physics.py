@@ -364,6 +364,32 @@ def _grip_setup(obj_dx: float = HEAD, obj_dy: float = 0.0, seed: int = 0) -> Rob
     return m
 
 
+@pytest.mark.parametrize("early_s", [0.0, 0.03, 0.1])
+def test_closing_as_the_arm_arrives_is_a_recorded_attempt(early_s):
+    """A host whose close comes a little before the arm reaches gripping height (jitter) still makes a
+    recorded attempt: attempt, then the grip, never a silent grip."""
+    m = _grip_setup()
+    cfg = m.config
+    down_at = cfg.arm_floor - cfg.arm_down_height * (cfg.arm_floor - cfg.arm_up) / cfg.arm_tip_height_up
+    reach_s = (down_at - cfg.arm_up) / (cfg.arm_floor - cfg.arm_up) * cfg.arm_travel_time
+    m.set_arm(249)
+    m.advance(reach_s - early_s)
+    m.set_fingers(True)
+    m.advance(1.0)
+    kinds = [e["kind"] for e in m.events()]
+    assert kinds[:2] == ["pickup_attempt", "pickup_success"], kinds
+    assert m.object_state()["state"] == "gripped"
+
+
+def test_closing_with_the_arm_high_is_no_attempt():
+    m = _grip_setup()
+    m.set_arm(249)
+    m.advance(0.1)                                      # tips still above the cylinder
+    m.set_fingers(True)
+    m.advance(1.5)
+    assert "pickup_attempt" not in [e["kind"] for e in m.events()]
+
+
 def test_grip_lift_carry_release_inside():
     m = _grip_setup()
     assert m.read_barrier() <= 10                     # arm up: the beam is above the cylinder
