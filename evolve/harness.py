@@ -497,6 +497,9 @@ class DownloadRun:
             ok = ok and ok_g
         end_work = clock.monotonic()
         rec.work_s = end_work - start
+        # ground truth, keys and target replacement: host-side bookkeeping, done inside this cycle's wait
+        # (after it, it would delay the next cycle's sensor reading)
+        self._after_cycle(rec)
         deadline = scheduled + period if start - scheduled < period else start + period
         if end_work > start + period:
             rec.overrun = True
@@ -508,10 +511,9 @@ class DownloadRun:
                     "further overruns are counted")
             next_scheduled = end_work
         else:
-            clock.sleep(deadline - end_work)
+            clock.sleep(max(0.0, deadline - clock.monotonic()))
             next_scheduled = deadline
         rec.cycle_s = clock.monotonic() - start
-        self._after_cycle(rec)
         if rec.holding:
             self.holding_steps[-1] += 1
         if rec.phase != "control":

@@ -162,8 +162,9 @@ def test_each_cycle_logs_the_supervisors_true_pose(tables, tmp_path):
     for e, start in enumerate(s["per_epoch"]):
         first = poses[60 * e]
         assert math.hypot(first[0] - start["start"]["x"], first[1] - start["start"]["y"]) < 12.0
-    # the last cycle's pose is the robot's when the run ended (the motors were stopped then)
-    assert math.hypot(poses[-1, 0] - end_pose["x"], poses[-1, 1] - end_pose["y"]) < 5.0
+    # the pose is read after the cycle's commands, before its wait: the last one is within one cycle's travel
+    # of where the robot stopped
+    assert math.hypot(poses[-1, 0] - end_pose["x"], poses[-1, 1] - end_pose["y"]) < 12.0
     # prepare and end rows carry no pose
     assert all(row["true_x"] == "" for row in rows if row["phase"] in ("prepare", "end"))
 
