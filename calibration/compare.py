@@ -64,9 +64,13 @@ def front_falloff_mm(table: IRTable, threshold: float = 0.1, sensors: Sequence[i
     if not 0 < threshold < 1:
         raise CompareError(f"threshold must be in (0, 1), got {threshold!r}")
     i0 = int(np.argmin(np.abs(((table.angles_deg + 180.0) % 360.0) - 180.0)))
-    values = np.nanmean(table.mean[:, i0, list(sensors)], axis=1)
+    block = table.mean[:, i0, list(sensors)]
+    seen = ~np.all(np.isnan(block), axis=1)          # distances measured at orientation 0 (a partial table)
+    if not seen.any():
+        return None
+    values = np.nanmean(block[seen], axis=1)
     level = threshold * RAW_MAX
-    d = table.distances_mm
+    d = table.distances_mm[seen]
     if values[0] < level:
         return float(d[0])
     for k in range(1, len(values)):

@@ -389,6 +389,8 @@ def compare(
     threshold: Annotated[float, typer.Option(help="Fall-off level, fraction of full scale.")] = 0.1,
 ) -> None:
     """Compare two tables: IR - correlation, MAE, RMSE, max difference, front fall-off; motor - differences."""
+    import numpy as np
+
     from calibration.compare import IRComparison, compare_ir, compare_tables, load_any
     from calibration.tables import IRTable
 
@@ -399,6 +401,11 @@ def compare(
         else:
             result = compare_tables(ta, tb)
         console.print(f"A: {a}\nB: {b}", highlight=False, soft_wrap=True)
+        for name, t in (("A", ta), ("B", tb)):
+            done, total = int(np.count_nonzero(t.measured)), int(t.measured.size)
+            if done < total:
+                err_console.print(f"[yellow]note:[/yellow] table {name} is partial ({done} of {total} cells "
+                                  "measured): only cells measured in both are compared", highlight=False)
         if isinstance(result, IRComparison):
             fa = "never" if result.falloff_a_mm is None else f"{result.falloff_a_mm:.1f} mm"
             fb = "never" if result.falloff_b_mm is None else f"{result.falloff_b_mm:.1f} mm"

@@ -163,6 +163,35 @@ def test_compare_command(in_tmp):
     assert_fails(r, "cannot compare IR tables of shapes")
 
 
+def test_compare_a_partial_table_says_so_without_numpy_warnings(in_tmp):
+    import dataclasses
+    import warnings
+
+    from calibration.sam import import_sam
+    from calibration.tables import save_table
+
+    if not (SAMPLES / "wall.sam").is_file():
+        pytest.skip(f"real Evorobot samples not found at {SAMPLES}")
+    full = import_sam(SAMPLES / "wall.sam", object="wall")
+    measured = full.measured.copy()
+    measured[:, 10:] = False                           # half the orientations, orientation 0 measured
+    measured[3:] = False                               # and only the first 3 distances
+    mean = np.where(measured[..., None], full.mean, np.nan)
+    partial = dataclasses.replace(full, measured=measured, mean=mean,
+                                  std=np.where(measured[..., None], full.std, np.nan),
+                                  count=np.where(measured[..., None], full.count, 0))
+    save_table(partial, in_tmp / "partial.csv")
+    root = typer.Typer()
+    root.command("show")(lambda: None)
+    root.add_typer(compare_app)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")                 # a numpy RuntimeWarning would fail the command
+        r = runner.invoke(root, ["compare", str(in_tmp / "partial.csv"), str(SAMPLES / "wall.sam")])
+    assert r.exit_code == 0, r.output
+    assert "table A is partial (30 of 3600 cells measured)" in r.output
+    assert "cells compared: 240" in r.stdout
+
+
 def test_parse_speeds():
     assert parse_speeds("-10:-1,1:10") == tuple(range(-10, 0)) + tuple(range(1, 11))
     assert parse_speeds("5,-5, 0") == (-5, 0, 5)
