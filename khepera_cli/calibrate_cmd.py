@@ -23,6 +23,7 @@ from khepera_cli.common import (
     BaudOption,
     PortOption,
     RetriesOption,
+    StopBitsOption,
     TimeoutOption,
     TimeScaleOption,
     cli_errors,
@@ -143,6 +144,7 @@ def ir(
     baud: BaudOption = 38400,
     timeout: TimeoutOption = 0.5,
     retries: RetriesOption = 3,
+    stopbits: StopBitsOption = 2,
     time_scale: TimeScaleOption = 1.0,
     out: OutOption = None,
     distances: Annotated[str, typer.Option(help="Gaps, mm: START:STOP:STEP or a comma list.")] = "5:43:2",
@@ -182,7 +184,7 @@ def ir(
         partial = _prepare_out(out, resume, force, load_ir_table)
         if partial is not None:  # before the robot moves at all
             SweepSettings(**settings_kw).check_resume(partial, object)
-    with cli_errors(), open_robot(port, baud, timeout, retries, time_scale=time_scale) as robot, _keeping(out, "ir"):
+    with cli_errors(), open_robot(port, baud, timeout, retries, stopbits, time_scale=time_scale) as robot, _keeping(out, "ir"):
         sup = _mock_supervisor(robot, supervisor)
         mode = place if place != "auto" else ("every" if sup is not None else "manual")
         if mode in ("every", "first") and sup is None:
@@ -276,6 +278,7 @@ def motors(
     baud: BaudOption = 38400,
     timeout: TimeoutOption = 0.5,
     retries: RetriesOption = 3,
+    stopbits: StopBitsOption = 2,
     time_scale: TimeScaleOption = 1.0,
     out: OutOption = None,
     speeds: Annotated[str, typer.Option(help="Speeds of each wheel (speed units): ranges and values.")] = "-10:-1,1:10",
@@ -332,7 +335,7 @@ def motors(
         file_tracker = None
         if tracker not in (None, "supervisor"):
             file_tracker = CsvTracker(Path(tracker))
-    with cli_errors(), open_robot(port, baud, timeout, retries, time_scale=time_scale) as robot, \
+    with cli_errors(), open_robot(port, baud, timeout, retries, stopbits, time_scale=time_scale) as robot, \
             _keeping(out, "motor"):
         sup = _mock_supervisor(robot, supervisor)
         mode = recentre if recentre != "auto" else ("supervisor" if sup is not None else "odometry")

@@ -22,6 +22,7 @@ from khepera_cli.common import (
     BaudOption,
     PortOption,
     RetriesOption,
+    StopBitsOption,
     TimeoutOption,
     TimeScaleOption,
     cli_errors,
@@ -254,7 +255,8 @@ def compare_table(rows: list[dict[str, Any]], with_truth: bool) -> Table:
     return t
 
 
-def _run(genome: Path, port: Optional[str], baud: int, timeout: float, retries: int, epochs: int, steps: int,
+def _run(genome: Path, port: Optional[str], baud: int, timeout: float, retries: int, stopbits: int, epochs: int,
+         steps: int,
          judge: str, time_scale: float, no_placement: bool, log: Optional[Path], seed: int,
          compare_sim: bool, tables: Optional[Path], world: Optional[Path]) -> None:
     from evolve.cyclelog import CycleLog
@@ -280,7 +282,7 @@ def _run(genome: Path, port: Optional[str], baud: int, timeout: float, retries: 
         try:
             # the driver's warnings about a safety stop on a dead line: the summary says it in one line instead
             with quiet_link_warnings(), \
-                    open_robot(port, baud, timeout, retries, time_scale=time_scale, require_gripper=True) as robot:
+                    open_robot(port, baud, timeout, retries, stopbits, time_scale=time_scale, require_gripper=True) as robot:
                 sup = find_supervisor(robot)
                 if no_placement:
                     placer: Any = NoPlacement()
@@ -337,6 +339,7 @@ def download(
     baud: BaudOption = 38400,
     timeout: TimeoutOption = 0.5,
     retries: RetriesOption = 3,
+    stopbits: StopBitsOption = 2,
     epochs: EpochsOption = 5,
     steps: StepsOption = 500,
     judge: JudgeOption = "sensors",
@@ -349,7 +352,7 @@ def download(
     world: WorldOption = None,
 ) -> None:
     """Run an evolved controller on the robot in its 100 ms loop, log every cycle, score the events."""
-    _run(genome, port, baud, timeout, retries, epochs, steps, judge, time_scale, no_placement, log, seed,
+    _run(genome, port, baud, timeout, retries, stopbits, epochs, steps, judge, time_scale, no_placement, log, seed,
          compare_sim, tables, world)
 
 
@@ -359,6 +362,7 @@ def compare(
     baud: BaudOption = 38400,
     timeout: TimeoutOption = 0.5,
     retries: RetriesOption = 3,
+    stopbits: StopBitsOption = 2,
     epochs: EpochsOption = 5,
     steps: StepsOption = 500,
     judge: JudgeOption = "sensors",
@@ -370,5 +374,5 @@ def compare(
     world: WorldOption = None,
 ) -> None:
     """Run the genome on the robot and in the simulator; print the two event tables side by side."""
-    _run(genome, port, baud, timeout, retries, epochs, steps, judge, time_scale, no_placement, log, seed,
+    _run(genome, port, baud, timeout, retries, stopbits, epochs, steps, judge, time_scale, no_placement, log, seed,
          True, tables, world)

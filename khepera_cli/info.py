@@ -8,6 +8,7 @@ from khepera_cli.common import (
     BaudOption,
     PortOption,
     RetriesOption,
+    StopBitsOption,
     TimeoutOption,
     cli_errors,
     console,
@@ -20,9 +21,10 @@ def info(
     baud: BaudOption = 38400,
     timeout: TimeoutOption = 0.5,
     retries: RetriesOption = 3,
+    stopbits: StopBitsOption = 2,
 ) -> None:
     """Connect, print the robot's version, its gripper and one reading of every sensor."""
-    with cli_errors(), open_robot(port, baud, timeout, retries) as robot:
+    with cli_errors(), open_robot(port, baud, timeout, retries, stopbits) as robot:
         version = robot.version()
         prox = robot.read_proximity()
         amb = robot.read_ambient()

@@ -120,3 +120,19 @@ def test_reply_timeout_never_shorter_than_50_ms_of_real_time(pty_mock):
         assert robot.link.config.reply_timeout == 0.5          # already longer than 50 ms real
     with open_robot("mock://?seed=0", timeout=0.5, time_scale=40.0) as robot:
         assert robot.link.config.reply_timeout == 0.5          # virtual time: no host jitter to absorb
+
+
+@pytest.mark.pty
+def test_stopbits_option_reaches_the_port(pty_mock):
+    """--stopbits sets the port's stop bits (8N1 robots); a value a serial line cannot have is one line."""
+    from khepera_cli.common import open_robot
+
+    proc = khepera("info", "--port", pty_mock.port, "--stopbits", "1")
+    assert proc.returncode == 0, proc.stderr
+    with open_robot(pty_mock.port, stopbits=1) as robot:
+        assert robot.link.port.stopbits == 1
+    proc = khepera("info", "--port", pty_mock.port, "--stopbits", "3")
+    assert proc.returncode == 1
+    assert proc.stderr.strip().splitlines()[-1] == "error: stopbits must be 1, 1.5 or 2, got 3"
+    for cmd in (["calibrate", "ir"], ["calibrate", "motors"], ["download"], ["compare"]):
+        assert "--stopbits" in khepera(*cmd, "--help").stdout
