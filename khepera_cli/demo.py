@@ -40,7 +40,8 @@ def demo(
         float,
         typer.Option("--download-scale", help="Robot seconds per real second while the controller runs (its 100 ms loop must keep up)."),
     ] = 10.0,
-    generations: Annotated[int, typer.Option(help="Generations of the shortened evolution run.")] = 60,
+    generations: Annotated[int, typer.Option(
+        help="Generations of the evolution run (one replicate; the paper: 300, about 10 s here).")] = 300,
     quick: Annotated[bool, typer.Option("--quick", help="Only the connection and the square (no pipeline).")] = False,
 ) -> None:
     """Run the whole method on a mock robot served on a pty: calibrate, evolve, download, compare."""
@@ -64,8 +65,8 @@ def demo(
                 _run(["calibrate", "motors", "--port", port, *scale, "--out", str(tables / "motor.csv"), "--force"])
                 run_dir = folder / "run"
                 console.print(
-                    f"[bold]evolution, shortened:[/bold] 1 replicate x {generations} generations, otherwise the paper's "
-                    "settings (100 individuals, best 20 x 5 copies, 5 epochs x 500 steps)"
+                    f"[bold]evolution, shortened:[/bold] 1 replicate (the paper: 10) x {generations} generations, "
+                    "otherwise the paper's settings (100 individuals, best 20 x 5 copies, 5 epochs x 500 steps)"
                 )
                 _run(["evolve", "--tables", str(tables), "--out", str(run_dir), "--generations", str(generations),
                       "--replicates", "1", "--seed", str(seed)])

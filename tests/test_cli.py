@@ -136,3 +136,22 @@ def test_stopbits_option_reaches_the_port(pty_mock):
     assert proc.stderr.strip().splitlines()[-1] == "error: stopbits must be 1, 1.5 or 2, got 3"
     for cmd in (["calibrate", "ir"], ["calibrate", "motors"], ["download"], ["compare"]):
         assert "--stopbits" in khepera(*cmd, "--help").stdout
+
+
+@pytest.mark.slow
+@pytest.mark.pty
+@pytest.mark.timeout(900)
+def test_the_whole_demo_evolves_a_controller_that_works_on_the_robot(tmp_path):
+    """`khepera demo` end to end (what `make demo` runs): its controller carries objects out on the mock."""
+    import json
+
+    out = tmp_path / "demo"
+    proc = khepera("demo", "--out", str(out), timeout=900)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "demo done in" in proc.stdout and "everything is in" in proc.stdout
+    summary = json.loads((out / "download.json").read_text())
+    assert summary["status"] == "completed" and summary["steps_done"] == 2500
+    assert summary["truth_events"]["release_outside"] >= 1
+    assert summary["safety"]
+    for f in ("tables/wall.csv", "tables/target.csv", "tables/motor.csv", "run/rep00/best.json", "download.csv"):
+        assert (out / f).is_file(), f
