@@ -36,6 +36,18 @@ from dataclasses import asdict, dataclass, field
 from typing import Any, Callable, Iterable, Mapping, Optional, Protocol, Sequence
 
 from evolve.harness_errors import HarnessError
+# The event vocabulary (docs/architecture.md): the simulator's, so judge, truth and simulation count the same kinds
+from simulator.events import (
+    EVENT_KINDS,
+    PICKUP_ATTEMPT,
+    PICKUP_NOTHING,
+    PICKUP_SUCCESS,
+    RELEASE_INSIDE,
+    RELEASE_OUTSIDE,
+    TARGET_DISPLACED,
+    WALL_CONTACT,
+    WALL_GRASP,
+)
 
 __all__ = [
     "EVENT_KINDS",
@@ -56,18 +68,6 @@ __all__ = [
     "make_judge",
 ]
 
-# The event vocabulary (docs/architecture.md), defined here by name; a test checks it against the mock's
-# and the simulator's.
-PICKUP_ATTEMPT = "pickup_attempt"
-PICKUP_SUCCESS = "pickup_success"
-PICKUP_NOTHING = "pickup_nothing"
-WALL_GRASP = "wall_grasp"
-RELEASE_OUTSIDE = "release_outside"
-RELEASE_INSIDE = "release_inside"
-WALL_CONTACT = "wall_contact"
-TARGET_DISPLACED = "target_displaced"
-EVENT_KINDS: tuple[str, ...] = (PICKUP_ATTEMPT, PICKUP_SUCCESS, PICKUP_NOTHING, WALL_GRASP, RELEASE_OUTSIDE,
-                                RELEASE_INSIDE, WALL_CONTACT, TARGET_DISPLACED)
 #: What a judge on a real robot can count (``target_displaced`` cannot be seen from the robot).
 JUDGED_KINDS: tuple[str, ...] = EVENT_KINDS[:-1]
 
