@@ -188,6 +188,9 @@ class Action(NamedTuple):
 class PerceptronController:
     """The perceptron bound to one genome and a motor table's speed grid (for the robot harness).
 
+    A :class:`simulator.network.NetworkController` of the paper's architecture
+    (:data:`simulator.network.PAPER`): the same numba forward pass as the simulator's kernel.
+
     Args:
         weights: 24 parameters (see the module docstring).
         speeds_left, speeds_right: the motor table's states (Khepera speed units), e.g. ``motor.speeds_left``.
@@ -201,6 +204,8 @@ class PerceptronController:
         speeds_right: Optional[Sequence[float]] = None,
         threshold: float = 0.5,
     ) -> None:
+        from simulator.network import PAPER, NetworkController  # network.py builds on this module
+
         self.weights = check_weights(weights)
         self.speeds_left = np.asarray(speeds_left, dtype=float)
         self.speeds_right = self.speeds_left if speeds_right is None else np.asarray(speeds_right, dtype=float)
@@ -214,21 +219,20 @@ class PerceptronController:
         if not 0.0 < threshold < 1.0:
             raise SimulatorError(f"threshold must lie strictly between 0 and 1, got {float(threshold)!r}")
         self.threshold = float(threshold)
-        self._out = np.zeros(N_OUTPUTS)
+        self.network = NetworkController(
+            PAPER,
+            self.weights,
+            self.speeds_left.size,
+            self.speeds_right.size,
+            self.threshold,
+            speeds_left=self.speeds_left,
+            speeds_right=self.speeds_right,
+        )
+
+    def reset(self) -> None:
+        """Start an epoch (the perceptron keeps no state; here for the same calls as NetworkController)."""
+        self.network.reset()
 
     def act(self, observation: Sequence[float]) -> Action:
         """One step: the 9-value observation (see :func:`observation_from_readings`) -> an :class:`Action`."""
-        obs = np.ascontiguousarray(observation, dtype=float)
-        if obs.shape != (9,):
-            raise SimulatorError(f"observation must have 9 values (8 IR + barrier), got shape {obs.shape}")
-        forward(self.weights, obs, self._out)
-        li, ri, pick, rel = decode(self._out, self.speeds_left.size, self.speeds_right.size, self.threshold)
-        return Action(
-            int(li),
-            int(ri),
-            float(self.speeds_left[li]),
-            float(self.speeds_right[ri]),
-            bool(pick),
-            bool(rel),
-            self._out.copy(),
-        )
+        return self.network.act(observation)
