@@ -65,6 +65,11 @@ class MockConfig:
     motor_asymmetry: float = 0.01  #: std of each wheel's effective-diameter / PWM-gain error
     slip: float = 0.02  #: mean fraction of wheel travel lost to slip
     slip_noise: float = 0.02  #: per-tick std of the slip fraction (per wheel)
+    #: A body stopped by a wall (or a jammed cylinder): the share of the wheel travel it could not make that
+    #: the encoders still count (the tyres slipping on the floor). 0: the wheels stall outright, 1: they spin
+    #: freely and the counters count the commanded motion. The speed PID of a blocked Khepera mostly stalls the
+    #: wheels (Pyro's stall test: the K speed error near the set point); the share is UNVERIFIED (docs).
+    blocked_slip: float = 0.1
     speed_pid: tuple[int, int, int] = (3800, 800, 100)  #: A default (kMatlab, ref §2)
     position_pid: tuple[int, int, int] = (3000, 20, 4000)  #: F default (kMatlab, ref §2)
     k_convention: str = "kmatlab"  #: K mode polarity: "kmatlab" (1 = speed) or "kiks" (0 = speed)
@@ -187,6 +192,9 @@ class MockConfig:
                 raise MockPhysicsError(f"MockConfig.{name} must be >= 0, got {value!r}")
         if self.slip >= 1:
             raise MockPhysicsError(f"MockConfig.slip must be < 1, got {self.slip!r}")
+        b = self.blocked_slip
+        if isinstance(b, bool) or not isinstance(b, (int, float)) or not math.isfinite(b) or not 0 <= b <= 1:
+            raise MockPhysicsError(f"MockConfig.blocked_slip must be a share 0..1, got {b!r}")
         if self.k_convention not in K_CONVENTIONS:
             raise MockPhysicsError(f"MockConfig.k_convention must be one of {K_CONVENTIONS}, got {self.k_convention!r}")
         if len(self.ir_poses) != 8 or any(len(p) != 3 for p in self.ir_poses):

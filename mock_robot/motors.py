@@ -28,6 +28,7 @@ class Wheel:
         "pwm",
         "pwm_scale",
         "on_target",
+        "measured",
     )
 
     def __init__(self, max_speed: float, acc: float, pwm_scale: float = 1.0) -> None:
@@ -41,6 +42,7 @@ class Wheel:
         self.pwm = 0.0
         self.pwm_scale = pwm_scale
         self.on_target = True
+        self.measured = 0.0  # pulses the counter took in the last tick (what E reports; a stalled wheel: ~0)
 
     # -- set points ---------------------------------------------------------------------------
     def command_speed(self, value: float) -> None:
@@ -78,13 +80,25 @@ class Wheel:
             on = 1 if (self.on_target or (abs(err) < 0.5 and self.speed == 0.0)) else 0
             return on, (0 if kmatlab else 1), int(round(err))
         if self.mode == SPEED:
-            err = self.target_speed - self.speed
+            err = self.target_speed - self.measured  # a stalled wheel shows its whole set point as the error
             return (1 if abs(err) < 1e-9 else 0), (1 if kmatlab else 0), int(round(err))
         return 1, (1 if kmatlab else 0), 0  # PWM: open loop, reported as speed mode
 
     # -- one control tick -----------------------------------------------------------------------
     def step(self, slew: float, pwm_gain: float, pwm_alpha: float) -> float:
-        """Advance one tick; return the pulses turned during it."""
+        """Advance one tick; return the pulses turned during it (also kept as ``measured``).
+
+        The body may then be stopped by a wall: :meth:`stall` takes back what the wheel did not turn.
+        """
+        self.measured = self._step(slew, pwm_gain, pwm_alpha)
+        return self.measured
+
+    def stall(self, pulses: float) -> None:
+        """The wheel turned ``pulses`` less in the last tick than its controller drove it (a blocked body)."""
+        self.count -= pulses
+        self.measured -= pulses
+
+    def _step(self, slew: float, pwm_gain: float, pwm_alpha: float) -> float:
         if self.mode == SPEED:
             diff = self.target_speed - self.speed
             self.speed += diff if abs(diff) <= slew else math.copysign(slew, diff)

@@ -93,6 +93,8 @@ class RobotModel:
         while self._ticks < due:
             if self._idle():
                 self._ticks = due
+                for w in self._wheels:
+                    w.measured = 0.0
                 break
             self._in_step = True
             try:
@@ -143,8 +145,9 @@ class RobotModel:
             w.command_speed(min(max(int(v), -lim), lim))
 
     def read_speed(self) -> tuple[int, int]:
-        """E: instantaneous wheel speeds (pulses/10 ms)."""
-        return int(round(self._wheels[0].speed)), int(round(self._wheels[1].speed))
+        """E: instantaneous wheel speeds (pulses/10 ms): what the encoders counted in the last tick (a stalled
+        wheel reads about 0 whatever its set point)."""
+        return int(round(self._wheels[0].measured)), int(round(self._wheels[1].measured))
 
     def set_encoders(self, left: int, right: int) -> None:
         """G: set the position counters (32-bit wrapping)."""
@@ -426,14 +429,22 @@ class RobotModel:
         alpha = min(1.0, cfg.tick / cfg.pwm_time_constant)
         deltas = [w.step(self._slew, cfg.pwm_gain, alpha) for w in self._wheels]
         if deltas[0] != 0.0 or deltas[1] != 0.0:
-            self._move_body(deltas[0], deltas[1])
+            made = self._move_body(deltas[0], deltas[1])
+            if made is not None:  # the body was stopped: the wheels stall, with some slip
+                keep = cfg.blocked_slip
+                for w, pulses, share in zip(self._wheels, deltas, made, strict=True):
+                    w.stall(pulses * (1.0 - share) * (1.0 - keep))
         if self.has_gripper:
             self._gripper.step(self, cfg.tick)
             if self._gripper.holding:
                 self._obj_x, self._obj_y = self._head_world()
 
     # ---------------------------------------------------------------- body motion
-    def _move_body(self, dl_pulses: float, dr_pulses: float) -> None:
+    def _move_body(self, dl_pulses: float, dr_pulses: float) -> tuple[float, float] | None:
+        """Move the body by the two wheels' pulses of this tick (walls and the cylinder may stop it).
+
+        Returns None when the body moved as driven, else the share (0..1) of each wheel's ground travel it made.
+        """
         cfg = self.config
         base = cfg.mm_per_pulse
         sl = max(0.0, cfg.slip + cfg.slip_noise * self._gauss())
@@ -457,6 +468,9 @@ class RobotModel:
                 self._emit(WALL_CONTACT)
         elif self._in_contact and self._wall_clearance() > 0.5:
             self._in_contact = False
+        if (nx, ny, nh) == (x0 + dx, y0 + dy, h0 + dth):
+            return None
+        return _wheel_shares(nx - x0, ny - y0, nh - h0, h0, dl, dr, cfg.wheel_base)
 
     def _limit_move(self, x0, y0, h0, dx, dy, dth, ok) -> tuple[float, float, float, bool]:
         """Largest part of the move (dx, dy, dth) that keeps ``ok`` true; True if it was cut."""
@@ -676,6 +690,22 @@ class RobotModel:
         }
         ev.update(extra)
         self._events.append(ev)
+
+
+def _wheel_shares(
+    dx: float, dy: float, dth: float, h0: float, dl: float, dr: float, wheel_base: float
+) -> tuple[float, float]:
+    """The share (0..1) of each wheel's intended ground travel (``dl``, ``dr`` mm) that the body's actual move
+    (``dx``, ``dy``, ``dth`` from heading ``h0``) gave it: the arc's length and turn as wheel travels, each
+    clamped to [0, intended] (a wheel is never driven backwards by a wall)."""
+    half = 0.5 * dth
+    mid = h0 + half
+    chord = dx * math.cos(mid) + dy * math.sin(mid)
+    ds = chord / (math.sin(half) / half) if abs(half) > 1e-9 else chord
+    out = []
+    for want, made in ((dl, ds - 0.5 * dth * wheel_base), (dr, ds + 0.5 * dth * wheel_base)):
+        out.append(1.0 if abs(want) < 1e-12 else min(1.0, max(0.0, made / want)))
+    return out[0], out[1]
 
 
 def _bisect(ok, iterations: int = 30) -> float:

@@ -163,6 +163,8 @@ def test_position_mode_follows_default_profile():
 
 def test_position_mode_faster_profile_and_kiks_convention():
     m = RobotModel(ideal(k_convention="kiks"), seed=0)
+    m.place_object(300.0, 280.0)  # out of the way: 6000 pulses (480 mm) straight along y = 60
+    m.place_robot(40.0, 60.0, 0.0)
     m.set_profile(40, 128, 40, 128)
     m.set_position_target(6000, 6000)
     assert m.read_status()[1] == 1  # kiks: 1 = position mode
@@ -213,7 +215,7 @@ def test_pwm_roughly_proportional():
 
 
 # ----------------------------------------------------------------------------- walls
-def test_wall_blocks_and_encoders_keep_counting():
+def test_wall_blocks_and_the_wheels_mostly_stall():
     m = RobotModel(ideal(), seed=0)
     m.place_robot(100.0, 60.0, -60.0)  # heading down-right into the bottom wall
     m.set_speed(20, 20)
@@ -230,7 +232,10 @@ def test_wall_blocks_and_encoders_keep_counting():
     assert p["y"] == pytest.approx(R, abs=1e-3)
     enc_before = m.read_encoders()
     m.advance(0.5)
-    assert m.read_encoders()[0] == enc_before[0] + 20 * 50  # wheels slip, counters count
+    # the body cannot move: the counters take only the blocked_slip share (0.1) of the commanded 20 x 50 pulses
+    assert m.read_encoders()[0] == enc_before[0] + 20 * 50 * MockConfig().blocked_slip
+    assert m.read_speed() == (2, 2)  # E: what the encoders count, not the set point
+    assert m.read_status()[2] == 18  # K: the speed error shows the stall (Pyro's stall test)
     assert m.pose()["y"] == pytest.approx(p["y"], abs=1e-9)
     ev = m.events()[0]
     assert ev["kind"] == "wall_contact" and ev["t"] > 0 and ev["y"] == pytest.approx(R, abs=0.1)
@@ -240,6 +245,41 @@ def test_wall_blocks_and_encoders_keep_counting():
     m.set_speed(20, 20)
     m.advance(2.0)
     assert kinds(m).count("wall_contact") == 2
+
+
+@pytest.mark.parametrize("blocked_slip", [0.0, 0.35, 1.0])
+def test_blocked_slip_sets_what_the_encoders_count_against_a_wall(blocked_slip):
+    m = RobotModel(ideal(blocked_slip=blocked_slip), seed=0)
+    m.place_robot(600.0 - R, 175.0, 0.0)  # touching the right-hand wall, facing it
+    m.set_speed(10, 10)
+    m.advance(0.2)
+    before = m.read_encoders()
+    m.advance(1.0)
+    after = m.read_encoders()
+    assert m.pose()["x"] == pytest.approx(600.0 - R, abs=1e-9)
+    for a, b in zip(before, after, strict=True):
+        assert b - a == pytest.approx(1000 * blocked_slip, abs=1)
+    # free again (backing off): the counters count the whole motion
+    m.set_speed(-10, -10)
+    m.advance(0.1)
+    start = m.read_encoders()
+    m.advance(0.5)
+    assert [b - a for a, b in zip(start, m.read_encoders(), strict=True)] == [-500, -500]
+
+
+def test_turning_in_place_at_a_wall_is_not_a_stall():
+    m = RobotModel(ideal(blocked_slip=0.0), seed=0)
+    m.place_robot(600.0 - R, 175.0, 0.0)
+    m.set_speed(-8, 8)
+    m.advance(0.5)
+    left, right = m.read_encoders()
+    assert left < -300 and right > 300  # the wheels turn the body: nothing stops a turn in place
+
+
+def test_blocked_slip_is_a_share():
+    for bad in (-0.1, 1.5, float("nan"), True):
+        with pytest.raises(MockPhysicsError, match="blocked_slip"):
+            MockConfig(blocked_slip=bad)
 
 
 def test_turning_at_a_wall_is_allowed_and_never_penetrates():
@@ -717,3 +757,16 @@ def test_advance_skips_idle_time(monkeypatch):
     m.set_speed(3, 3)
     m.advance(0.1)  # and time goes on from there
     assert calls["n"] - n >= 10
+
+
+def test_blocked_slip_is_a_mock_url_key():
+    from khepera_hw import Khepera
+
+    with Khepera.open("mock://?blocked_slip=0.5") as robot:
+        assert robot.link.port.supervisor.world()["config"]["blocked_slip"] == 0.5
+    with Khepera.open("mock://") as robot:
+        assert robot.link.port.supervisor.world()["config"]["blocked_slip"] == MockConfig().blocked_slip
+    from khepera_hw.errors import PortError
+
+    with pytest.raises(PortError, match="blocked_slip"):
+        Khepera.open("mock://?blocked_slip=1.5")

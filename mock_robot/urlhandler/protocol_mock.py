@@ -1,8 +1,9 @@
 """``mock://``: an in-process mock Khepera behind a pyserial port, on a virtual clock.
 
 URL: ``mock://?seed=N&gripper=1|0&ir_samples=DIR&line_rate=1&baud=N&k_convention=kmatlab|kiks&<fault keys>``
-plus two mock-only keys: ``lowercase=1`` (also accept lower-case command letters) and
-``processing_time=SECONDS`` (per command, default 0.0005).
+plus three mock-only keys: ``lowercase=1`` (also accept lower-case command letters),
+``processing_time=SECONDS`` (per command, default 0.0005) and ``blocked_slip=SHARE`` (what the encoders
+count of the motion a wall stops, ``MockConfig.blocked_slip``: 0 stall .. 1 spin freely; default 0.1).
 
 ``baud=N`` is the robot's baud rate (its start mode). Without it the robot follows the port's baud
 rate; with it, a port opened at another rate gets what a real robot gives it: the robot reads the
@@ -44,7 +45,7 @@ from serial.serialutil import (
 
 from mock_robot import MockRobotError
 from mock_robot.clock import VirtualClock
-from mock_robot.config import GRIPPER_KEYS, MockPhysicsError, gripper_overrides
+from mock_robot.config import GRIPPER_KEYS, MockConfig, MockPhysicsError, gripper_overrides
 from mock_robot.faults import FAULT_KEYS, FaultSpec, FaultSpecError, parse_faults
 from mock_robot.protocol import DEFAULT_PROCESSING_TIME, RobotLink
 from mock_robot.supervisor import Supervisor
@@ -52,7 +53,17 @@ from mock_robot.uart import resample
 
 BITS_PER_BYTE = 11  # 1 start + 8 data + 2 stop (8N2), as KiKS models the link time
 K_CONVENTIONS = ("kmatlab", "kiks")
-URL_KEYS = ("seed", "gripper", "ir_samples", "line_rate", "baud", "k_convention", "lowercase", "processing_time")
+URL_KEYS = (
+    "seed",
+    "gripper",
+    "ir_samples",
+    "line_rate",
+    "baud",
+    "k_convention",
+    "lowercase",
+    "processing_time",
+    "blocked_slip",
+)
 
 
 class MockURLError(MockRobotError, SerialException):
@@ -73,6 +84,7 @@ class MockOptions:
     processing_time: float = DEFAULT_PROCESSING_TIME
     faults: FaultSpec = FaultSpec()
     gripper_geometry: tuple[tuple[str, float], ...] = ()  # MockConfig fields (config.GRIPPER_KEYS), e.g. finger_opening
+    blocked_slip: Optional[float] = None  # MockConfig.blocked_slip; None: the config's default
 
     def __post_init__(self) -> None:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
@@ -138,6 +150,12 @@ def parse_mock_url(url: str) -> MockOptions:
                 raise MockURLError(f"mock:// parameter 'baud' must be a baud rate, got {value!r}") from None
         elif key in ("gripper", "line_rate", "lowercase"):
             kwargs[key] = _flag(key, value)
+        elif key == "blocked_slip":
+            try:
+                kwargs[key] = float(value)
+                MockConfig(blocked_slip=kwargs[key])
+            except ValueError:
+                raise MockURLError(f"mock:// parameter 'blocked_slip' must be a share 0..1, got {value!r}") from None
         elif key == "processing_time":
             try:
                 kwargs[key] = float(value)
@@ -160,8 +178,13 @@ def build_model(options: MockOptions) -> Any:
     """The physics model (``mock_robot.physics.RobotModel``) for these options."""
     from mock_robot.physics import MockConfig, MockPhysicsError, RobotModel
 
+    extra = {} if options.blocked_slip is None else {"blocked_slip": options.blocked_slip}
     config = dataclasses.replace(
-        MockConfig(), gripper=options.gripper, k_convention=options.k_convention, **dict(options.gripper_geometry)
+        MockConfig(),
+        gripper=options.gripper,
+        k_convention=options.k_convention,
+        **dict(options.gripper_geometry),
+        **extra,
     )
     try:
         return RobotModel(config, seed=options.seed, ir_samples=options.ir_samples)
