@@ -1,10 +1,11 @@
-"""Simulator speed: robot-steps per second of the fused evaluation (full world, noise, gripper, perceptron).
+"""Simulator speed: robot-steps per second of the fused evaluation (full world, noise, gripper, controller).
 
 Prints one figure a line, as ``name: value unit``. Each figure is the best of ``--repeats`` runs of
 ``--robots`` random controllers (uniform weights in [-5, 5]) x 5 epochs x 500 steps, after a warm-up run
 (which also loads numba's compilation cache, or compiles once). "driving" controllers have their pick-up
 and release biases lowered by 10, so that almost every step is a full sensing + motor step rather than a
-(cheaper) procedure step.
+(cheaper) procedure step. The last figures run other controllers (simulator.network): a 5-4-4 network
+(the paper's inputs and outputs, 4 logistic hidden units) and the same with an Elman context, noise on.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
 from simulator import Simulator, World, load_sam_tables, load_tables, random_weights  # noqa: E402
+from simulator.network import Architecture  # noqa: E402
 
 PAPER_RUN_STEPS = 300 * 100 * 5 * 500  # generations x individuals x epochs x steps
 
@@ -88,6 +90,17 @@ def main() -> None:
     print(
         f"simulator, paper run (300 generations x 100 x 5 x 500 = 75 M steps), {cores} threads, noise on: {paper:.1f} s"
     )
+    for label, arch in (
+        ("5-4-4 network", Architecture(hidden=4)),
+        ("Elman 5-4-4 network", Architecture(hidden=4, recurrent=True)),
+    ):
+        sim = Simulator(tables, World.paper(), architecture=arch)
+        w = np.random.default_rng(12345).uniform(-5.0, 5.0, (args.robots, arch.n_parameters))
+        sim.evaluate(w[:2], epochs=1, steps=10, seed=0)  # compile or load
+        name = "1 thread" if cores == 1 else f"{cores} threads"
+        r, busy = rate(sim, w, cores, args.repeats)
+        print(f"simulator, {name}, noise on, {label} ({arch.n_parameters} parameters): {r:.3g} robot-steps/s")
+        print(f"simulator, {label}, share of steps inside pick-up/release procedures: {100 * busy:.0f} %")
 
 
 if __name__ == "__main__":

@@ -27,7 +27,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from simulator.controller import decode, forward
+from simulator.controller import decode
 from simulator.events import (
     EV_PICKUP_ATTEMPT,
     EV_PICKUP_NOTHING,
@@ -109,6 +109,7 @@ from simulator.layout import (
     S_X,
     S_Y,
 )
+from simulator.network import forward_network, reset_context
 
 TWO_PI = 2.0 * math.pi
 RAD2DEG = 180.0 / math.pi
@@ -707,6 +708,8 @@ def robot(
     epochs: int,
     steps: int,
     weights: np.ndarray,
+    arch: np.ndarray,
+    mem: np.ndarray,
     actions: np.ndarray,
     P: np.ndarray,
     irw: np.ndarray,
@@ -727,6 +730,9 @@ def robot(
 
     The order of the random draws is the same in every mode: reset, sense, then per step the move and
     the sensing, so stepping (MODE_STEP after MODE_RESET) reproduces the fused run (MODE_RUN) exactly.
+    ``arch`` is the controller (:meth:`simulator.network.Architecture.encode`), ``weights`` (n, its
+    parameters), ``mem`` (n, :func:`simulator.network.scratch_size`) each robot's network scratch (the
+    ambient constants, the Elman context: cleared at every epoch start, in every mode).
     """
     nl = motor.shape[1]
     nr = motor.shape[2]
@@ -739,6 +745,7 @@ def robot(
             reset_robot(i, stream_key(seed, np.uint64(stream_ids[i]), np.uint64(epoch0 + k)), st, rng, P)
             for c in range(acc.shape[1]):
                 acc[row, c] = 0.0
+            reset_context(arch, mem[i])
         t = 0
         while True:
             if mode != MODE_STEP or t > 0:
@@ -755,7 +762,7 @@ def robot(
                 pick = actions[i, 2] != 0
                 rel = actions[i, 3] != 0
             elif st[i, S_PROC] == 0.0:
-                forward(weights[i], obs[i], y[i])
+                forward_network(arch, weights[i], obs[i], obs[i, 8], mem[i], y[i])
                 li, ri, pick, rel = decode(y[i], nl, nr, thr)
             step_robot(i, li, ri, pick, rel, st, rng, ev, info, P, motor, mode == MODE_STEP)
             accumulate(i, ev, info, acc, row)
@@ -771,6 +778,8 @@ def run_batch(
     epochs: int,
     steps: int,
     weights: np.ndarray,
+    arch: np.ndarray,
+    mem: np.ndarray,
     actions: np.ndarray,
     P: np.ndarray,
     irw: np.ndarray,
@@ -798,6 +807,8 @@ def run_batch(
             epochs,
             steps,
             weights,
+            arch,
+            mem,
             actions,
             P,
             irw,
@@ -825,6 +836,8 @@ def run_serial(
     epochs: int,
     steps: int,
     weights: np.ndarray,
+    arch: np.ndarray,
+    mem: np.ndarray,
     actions: np.ndarray,
     P: np.ndarray,
     irw: np.ndarray,
@@ -852,6 +865,8 @@ def run_serial(
             epochs,
             steps,
             weights,
+            arch,
+            mem,
             actions,
             P,
             irw,

@@ -21,7 +21,6 @@ import numpy as np
 
 from khepera_common.checks import bind
 from simulator import kernel
-from simulator.controller import check_weights, decode, forward
 from simulator.errors import SimulatorError
 from simulator.events import EVENT_KINDS, N_EVENTS
 from simulator.layout import (
@@ -85,6 +84,15 @@ from simulator.layout import (
     S_TY,
     S_X,
     S_Y,
+)
+from simulator.network import (
+    AMBIENT_DARK,
+    PAPER,
+    Architecture,
+    NetworkController,
+    check_ambient,
+    check_parameters,
+    new_scratch,
 )
 from simulator.tables import SimTables
 from simulator.world import MOTOR_NOISE_KINDS, SENSOR_NOISE_KINDS, World
@@ -268,6 +276,10 @@ class Simulator:
         world: the world (default: :meth:`World.paper`).
         n_robots: batch size of :meth:`reset` / :meth:`step` (:meth:`evaluate` takes any number).
         stream_ids: the random-stream id of each robot (default 0..n-1).
+        architecture: the controller network :meth:`evaluate` and :meth:`run` use
+            (:class:`simulator.network.Architecture`; default the paper's perceptron, ``PAPER``).
+        ambient: what ``ambient*`` inputs read, one number or 8, normalised 0..1 (the tables have no light
+            source, so a constant; default ``AMBIENT_DARK``, the Khepera's dark reading 500 / 1023).
     """
 
     def __init__(
@@ -276,6 +288,9 @@ class Simulator:
         world: Optional[World] = None,
         n_robots: int = 1,
         stream_ids: Optional[Sequence[int]] = None,
+        *,
+        architecture: Architecture = PAPER,
+        ambient: Any = AMBIENT_DARK,
     ) -> None:
         if not isinstance(tables, SimTables):
             raise SimulatorError(f"tables must be SimTables (simulator.load_tables), got {type(tables).__name__}")
@@ -288,6 +303,14 @@ class Simulator:
         self.world = world
         self.n_robots = int(n_robots)
         self.stream_ids = _stream_ids(stream_ids, self.n_robots)
+        if not isinstance(architecture, Architecture):
+            raise SimulatorError(
+                f"architecture must be a simulator.network.Architecture, got {type(architecture).__name__}"
+            )
+        self.architecture = architecture
+        self.ambient = check_ambient(ambient)
+        self._arch = architecture.encode()
+        self._mem = new_scratch(architecture, self.n_robots, self.ambient)
         self._P = world_params(world)
         self._arrays = tables.kernel_arrays(world.sensors.distance_binning)
         n = self.n_robots
@@ -356,6 +379,8 @@ class Simulator:
             1,
             1,
             _NO_WEIGHTS,
+            self._arch,
+            self._mem,
             _NO_ACTIONS if actions is None else actions,
             self._P,
             *self._arrays,
@@ -454,6 +479,8 @@ class Simulator:
             1,
             0,
             _NO_WEIGHTS,
+            self._arch,
+            self._mem,
             _NO_ACTIONS,
             self._P,
             *self._arrays,
@@ -534,14 +561,16 @@ class Simulator:
         *,
         stream_ids: Optional[Sequence[int]] = None,
     ) -> EvaluationResult:
-        """Run the perceptron with each row of ``weights`` (n, 24) for ``epochs`` x ``steps`` steps.
+        """Run the controller network with each row of ``weights`` (n, architecture.n_parameters) for
+        ``epochs`` x ``steps`` steps.
 
         Equivalent to, for each epoch e: ``reset(seed=seed, epoch=e)`` then ``steps`` steps driven by
-        :func:`simulator.controller.forward` / :func:`~simulator.controller.decode`. The robots' stream ids
+        :class:`simulator.network.NetworkController` (its context reset at each epoch start; the paper's
+        perceptron: :func:`simulator.controller.forward` / :func:`~simulator.controller.decode`). The robots' stream ids
         are ``stream_ids`` (default 0..n-1): give two genomes the same id and they meet the same starting
         positions. Does not touch the batch state of :meth:`reset` / :meth:`step`.
         """
-        w = check_weights(weights, batch=True)
+        w = check_parameters(weights, self.architecture, batch=True)
         epochs = _check.positive_int("epochs", epochs)
         steps = _check.positive_int("steps", steps)
         s = _seed(seed)
@@ -557,7 +586,8 @@ class Simulator:
             np.zeros((n, 4)),
         )
         run = kernel.run_batch if n > 1 else kernel.run_serial
-        run(kernel.MODE_RUN, s, ids, 0, epochs, steps, w, _NO_ACTIONS, self._P, *self._arrays, *scratch, out)
+        net = (w, self._arch, new_scratch(self.architecture, n, self.ambient))
+        run(kernel.MODE_RUN, s, ids, 0, epochs, steps, *net, _NO_ACTIONS, self._P, *self._arrays, *scratch, out)
         return EvaluationResult._from_acc(out, w.shape[0], epochs, steps, int(s))
 
     def run(self, weights: Any, epochs: int = 5, steps: int = 500, seed: int = 0, *, stream_id: int = 0) -> Trace:
@@ -568,7 +598,14 @@ class Simulator:
         """
         if self.n_robots != 1:
             raise SimulatorError(f"run() drives one robot; this simulator has n_robots={self.n_robots}")
-        w = check_weights(weights)
+        ctl = NetworkController(
+            self.architecture,
+            weights,
+            self.tables.n_left,
+            self.tables.n_right,
+            self.world.controller.threshold,
+            ambient=self.ambient,
+        )
         epochs = _check.positive_int("epochs", epochs)
         steps = _check.positive_int("steps", steps)
         saved = self.stream_ids
@@ -578,18 +615,16 @@ class Simulator:
         events = np.zeros((total, N_EVENTS), dtype=np.int64)
         accs = np.zeros((epochs, N_ACC))
         start = np.zeros((epochs, 3))
-        y = np.zeros(4)
-        nl, nr, thr = self.tables.n_left, self.tables.n_right, self.world.controller.threshold
         try:
             for e in range(epochs):
                 obs = self.reset(seed=int(_seed(seed)), epoch=e)[0]
+                ctl.reset()
                 start[e] = self._st[0, S_X], self._st[0, S_Y], math.degrees(self._st[0, S_H])
                 for t in range(steps):
                     act = np.zeros((1, 4), dtype=np.int64)
                     if self._st[0, S_PROC] == 0:
-                        forward(w, obs, y)
-                        li, ri, pick, rel = decode(y, nl, nr, thr)
-                        act[0] = li, ri, int(pick), int(rel)
+                        a = ctl.act(obs)
+                        act[0] = a.left_index, a.right_index, int(a.pickup), int(a.release)
                     res = self.step(act)
                     obs = res.observation[0]
                     k = e * steps + t
