@@ -11,9 +11,11 @@ Arrays (column names in :mod:`simulator.layout`):
 * ``obs`` (n, 9) the observation (8 IR in 0..1 and the barrier); ``ev`` (n, 8) this step's event counts;
   ``info`` (n, N_INFO) this step's quantities; ``acc`` (rows, N_ACC) accumulators;
 * ``P`` (N_PARAMS,) the world; ``irw``/``irt`` (D, O, 8) the wall / target IR tables, normalised and in
-  the clockwise convention; ``dw``/``dt`` their distances plus one virtual bin; ``meta`` (2, 4) per table
-  (first distance, uniform step or 0, range cut-off, orientations); ``motor`` (6, NL, NR): forward,
-  lateral, turn (rad), and their standard deviations.
+  the clockwise convention, or (D, O, 16) with each pose's standard deviations in ``[..., 8:]`` for the
+  ``measured`` sensor noise; ``dw``/``dt`` their distances plus one virtual bin; ``meta`` (2, 4) per table
+  (first distance, uniform step or 0, range cut-off, orientations); ``motor`` (8, NL, NR): forward,
+  lateral, turn (rad), their standard deviations, and the cell's left and right wheel speeds / the
+  table's highest |speed| (-1..1).
 
 Random numbers: the stream of robot ``i`` in an epoch is SplitMix64 started from
 ``stream_key(seed, stream_id, epoch)``; draws are taken in a fixed order within the robot's own steps,
@@ -39,13 +41,18 @@ from simulator.events import (
     EV_WALL_GRASP,
 )
 from simulator.layout import (
+    A_AVOIDANCE,
     A_BLOCKED,
     A_BUSY,
     A_FRONT,
     A_GRASPABLE,
     A_HOLDING,
+    A_IR_MAX,
     A_NEAR,
     A_PROXIMITY,
+    A_SPEED,
+    A_SPEED_DIFF,
+    I_AVOIDANCE,
     I_BEARING,
     I_BLOCKED,
     I_BUSY,
@@ -53,8 +60,11 @@ from simulator.layout import (
     I_GAP,
     I_GRASPABLE,
     I_HOLD,
+    I_IR_MAX,
     I_NEAR,
     I_PROXIMITY,
+    I_SPEED,
+    I_SPEED_DIFF,
     OUT_BADLY,
     OUT_KNOCK,
     OUT_NOTHING,
@@ -64,7 +74,10 @@ from simulator.layout import (
     P_BO_MM,
     P_BO_N,
     P_DBIN,
+    P_DELAY,
     P_FRONT,
+    P_GAIN_JIT,
+    P_GRIPPER_ON,
     P_H,
     P_HEAD,
     P_MN_AMP,
@@ -84,6 +97,7 @@ from simulator.layout import (
     P_SPAWN_ROBOT,
     P_SPAWN_WALL,
     P_START_CLR,
+    P_TARGET_ON,
     P_THICK,
     P_THRESH,
     P_TIP,
@@ -96,9 +110,13 @@ from simulator.layout import (
     PROC_RELEASE,
     S_C,
     S_CONTACT,
+    S_GAIN,
     S_H,
     S_HOLD,
+    S_IR_MAX,
     S_OUTSIDE,
+    S_PREV_L,
+    S_PREV_R,
     S_PROC,
     S_PSTEP,
     S_S,
@@ -106,6 +124,7 @@ from simulator.layout import (
     S_STEP,
     S_TX,
     S_TY,
+    S_VAR,
     S_X,
     S_Y,
 )
@@ -285,6 +304,8 @@ def pickup_outcome(x: float, y: float, c: float, s: float, tx: float, ty: float,
     """
     if footprint_over_wall(x, y, c, s, P, P[P_WGM]):
         return OUT_WALL
+    if P[P_TARGET_ON] == 0.0:  # a world without a target: nothing to grip
+        return OUT_NOTHING
     ox, oy = to_local(x, y, c, s, tx, ty)
     r = P[P_TR]
     w2 = 0.5 * P[P_OPEN]
@@ -327,6 +348,8 @@ def _add_object(
     direction: float,
     mode_d: int,
     mode_a: int,
+    st: np.ndarray,
+    measured: bool,
 ) -> None:
     if gap >= meta[k, 2]:
         return
@@ -336,6 +359,10 @@ def _add_object(
     o = angle_bin(clockwise_deg(heading, direction), int(meta[k, 3]), mode_a)
     for s in range(8):
         obs[i, s] += table[d, o, s]
+    if measured:  # the pose's measured spread, summed over the objects as a variance
+        for s in range(8):
+            sd = table[d, o, 8 + s]
+            st[i, S_VAR + s] += sd * sd
 
 
 @njit(**_INLINE)
@@ -351,15 +378,21 @@ def sense(
     dt: np.ndarray,
     meta: np.ndarray,
 ) -> None:
-    """Robot i's observation: the walls' and the target's table rows summed, clipped at 1, noise, clipped."""
+    """Robot i's observation: the walls' and the target's table rows summed, times the epoch's sensor gains
+    (gain jitter), clipped at 1, noise, clipped; the highest reading is kept in ``st[i, S_IR_MAX]``."""
     x = st[i, S_X]
     y = st[i, S_Y]
     h = st[i, S_H]
     R = P[P_R]
     mode_d = int(P[P_DBIN])
     mode_a = int(P[P_ABIN])
+    kind = int(P[P_SN_KIND])
+    measured = kind == 3
     for s in range(8):
         obs[i, s] = 0.0
+    if measured:
+        for s in range(8):
+            st[i, S_VAR + s] = 0.0
     for k in range(4):  # the walls: the nearest point of each is straight towards it
         if k == 0:
             gap = x - R  # left wall, x = 0
@@ -373,15 +406,17 @@ def sense(
         else:
             gap = P[P_H] - y - R  # top wall
             direction = 0.5 * math.pi
-        _add_object(obs, i, irw, dw, meta, 0, gap, h, direction, mode_d, mode_a)
-    if st[i, S_HOLD] == 0.0:  # the target, unless held
+        _add_object(obs, i, irw, dw, meta, 0, gap, h, direction, mode_d, mode_a, st, measured)
+    if st[i, S_HOLD] == 0.0 and P[P_TARGET_ON] != 0.0:  # the target, unless held (or absent)
         dx = st[i, S_TX] - x
         dy = st[i, S_TY] - y
         gap = math.sqrt(dx * dx + dy * dy) - R - P[P_TR]
         if gap < meta[1, 2]:
-            _add_object(obs, i, irt, dt, meta, 1, gap, h, math.atan2(dy, dx), mode_d, mode_a)
-    kind = int(P[P_SN_KIND])
+            _add_object(obs, i, irt, dt, meta, 1, gap, h, math.atan2(dy, dx), mode_d, mode_a, st, measured)
     amp = P[P_SN_AMP]
+    if P[P_GAIN_JIT] > 0.0:  # the epoch's sensor gains (drawn at reset)
+        for s in range(8):
+            obs[i, s] *= st[i, S_GAIN + s]
     for s in range(8):  # min/max, not branches: noisy values near 0 would make them unpredictable
         obs[i, s] = min(obs[i, s], 1.0)
     if kind == 1:  # uniform: 16-bit values, four per 64-bit draw
@@ -396,9 +431,18 @@ def sense(
             z0, z1 = _normal_pair(rng, i)
             obs[i, 2 * pair] += amp * z0
             obs[i, 2 * pair + 1] += amp * z1
+    elif kind == 3:  # measured: N(0, sd) with the poses' own sd (amp = sensors.noise_scale)
+        for pair in range(4):
+            z0, z1 = _normal_pair(rng, i)
+            obs[i, 2 * pair] += amp * math.sqrt(st[i, S_VAR + 2 * pair]) * z0
+            obs[i, 2 * pair + 1] += amp * math.sqrt(st[i, S_VAR + 2 * pair + 1]) * z1
     if kind != 0:
         for s in range(8):
             obs[i, s] = min(max(obs[i, s], 0.0), 1.0)
+    top = obs[i, 0]
+    for s in range(1, 8):
+        top = max(top, obs[i, s])
+    st[i, S_IR_MAX] = top
     obs[i, 8] = st[i, S_HOLD]
 
 
@@ -441,7 +485,8 @@ def spawn_target(i: int, st: np.ndarray, rng: np.ndarray, P: np.ndarray) -> None
 
 @njit(**_INLINE)
 def reset_robot(i: int, key: np.uint64, st: np.ndarray, rng: np.ndarray, P: np.ndarray) -> None:
-    """Start an epoch for robot i: its stream from ``key``, a random pose and a random target."""
+    """Start an epoch for robot i: its stream from ``key``, a random pose, a random target (if the world has
+    one), then the epoch's sensor gains (only with gain jitter on: the other draws stay where they were)."""
     rng[i] = key
     for c in range(st.shape[1]):
         st[i, c] = 0.0
@@ -452,20 +497,50 @@ def reset_robot(i: int, key: np.uint64, st: np.ndarray, rng: np.ndarray, P: np.n
     st[i, S_H] = h
     st[i, S_C] = math.cos(h)
     st[i, S_S] = math.sin(h)
-    spawn_target(i, st, rng, P)
+    st[i, S_PREV_L] = -1.0  # no motor command yet: the robot stands until the first one arrives
+    st[i, S_PREV_R] = -1.0
+    if P[P_TARGET_ON] != 0.0:
+        spawn_target(i, st, rng, P)
+    else:
+        st[i, S_TX] = math.nan
+        st[i, S_TY] = math.nan
+    j = P[P_GAIN_JIT]
+    if j > 0.0:
+        for s in range(8):
+            st[i, S_GAIN + s] = 1.0 + j * (2.0 * _uniform(rng, i) - 1.0)
 
 
 # ----------------------------------------------------------------------------------------------- moving
 
 
 @njit(**_INLINE)
+def _cell(motor: np.ndarray, k: int, li: int, ri: int, pl: int, pr: int, f: float) -> float:
+    """Row k of the motor table for this step's states (li, ri); with an action delay (share f of the step),
+    blended with the previous step's states (pl, pr; pl < 0: stopped, contributing nothing)."""
+    if f == 0.0:
+        return motor[k, li, ri]
+    v = (1.0 - f) * motor[k, li, ri]
+    if pl >= 0:
+        v += f * motor[k, pl, pr]
+    return v
+
+
+@njit(**_INLINE)
 def _motor_displacement(
-    i: int, li: int, ri: int, rng: np.ndarray, P: np.ndarray, motor: np.ndarray
+    i: int, li: int, ri: int, st: np.ndarray, rng: np.ndarray, P: np.ndarray, motor: np.ndarray
 ) -> tuple[float, float, float]:
-    """The motor table's (forward, lateral, turn) for a pair of states, with the motor noise."""
-    fwd = motor[0, li, ri]
-    lat = motor[1, li, ri]
-    turn = motor[2, li, ri]
+    """The motor table's (forward, lateral, turn) for a pair of states, with the motor noise.
+
+    With ``controller.action_delay_ms`` (P_DELAY = its share f of the step) the first f of the step still
+    runs the previous step's command: each component (and its std) is f x the previous cell + (1 - f) x
+    this one, to first order in the step's motion (docs/simulator.md, "Motors").
+    """
+    f = P[P_DELAY]
+    pl = int(st[i, S_PREV_L])
+    pr = int(st[i, S_PREV_R])
+    fwd = _cell(motor, 0, li, ri, pl, pr, f)
+    lat = _cell(motor, 1, li, ri, pl, pr, f)
+    turn = _cell(motor, 2, li, ri, pl, pr, f)
     kind = int(P[P_MN_KIND])
     a = P[P_MN_AMP]
     if kind == 1:  # uniform: three 21-bit values from one draw
@@ -481,9 +556,9 @@ def _motor_displacement(
             lat *= 1.0 + a * z1
             turn *= 1.0 + a * z2
         else:
-            fwd += a * motor[3, li, ri] * z0
-            lat += a * motor[4, li, ri] * z1
-            turn += a * motor[5, li, ri] * z2
+            fwd += a * _cell(motor, 3, li, ri, pl, pr, f) * z0
+            lat += a * _cell(motor, 4, li, ri, pl, pr, f) * z1
+            turn += a * _cell(motor, 5, li, ri, pl, pr, f) * z2
     return fwd, lat, turn
 
 
@@ -517,7 +592,7 @@ def try_move(
         st[i, S_H] = nh
         st[i, S_C] = math.cos(nh)
         st[i, S_S] = math.sin(nh)
-    if st[i, S_HOLD] == 0.0:
+    if st[i, S_HOLD] == 0.0 and P[P_TARGET_ON] != 0.0:
         dx = st[i, S_TX] - nx
         dy = st[i, S_TY] - ny
         rr = P[P_R] + P[P_TR]
@@ -582,9 +657,10 @@ def _step_info(i: int, st: np.ndarray, info: np.ndarray, P: np.ndarray, full_inf
     y = st[i, S_Y]
     c = st[i, S_C]
     s = st[i, S_S]
-    if st[i, S_HOLD] != 0.0:
-        st[i, S_TX] = x + P[P_HEAD] * c
-        st[i, S_TY] = y + P[P_HEAD] * s
+    if st[i, S_HOLD] != 0.0 or P[P_TARGET_ON] == 0.0:
+        if st[i, S_HOLD] != 0.0:
+            st[i, S_TX] = x + P[P_HEAD] * c
+            st[i, S_TY] = y + P[P_HEAD] * s
         info[i, I_GAP] = math.nan
         info[i, I_BEARING] = math.nan
         info[i, I_NEAR] = 0.0
@@ -638,18 +714,21 @@ def step_robot(
     """One 100 ms control step of robot i with the action (left state, right state, pick-up, release).
 
     A running procedure ignores the action; otherwise a trigger starts one (pick-up only with the gripper
-    empty, release only while holding; this step is its first), else the wheels move. Then the
-    per-step quantities are written to ``info`` (the caller then senses the new observation).
+    empty, release only while holding; this step is its first; never in a world without a gripper), else
+    the wheels move. Then the per-step quantities are written to ``info`` (the caller then senses the new
+    observation), among them the obstacle-avoidance terms of the wheels' commanded speeds and of the
+    highest IR reading of the observation the action was computed from (``st[i, S_IR_MAX]``).
     """
     for e in range(8):
         ev[i, e] = 0.0
     proc = int(st[i, S_PROC])
     if proc == PROC_NONE:
         holding = st[i, S_HOLD] != 0.0
-        if pick and not holding:
+        gripper = P[P_GRIPPER_ON] != 0.0
+        if pick and not holding and gripper:
             proc = PROC_PICKUP
             ev[i, EV_PICKUP_ATTEMPT] += 1.0
-        elif rel and holding:
+        elif rel and holding and gripper:
             proc = PROC_RELEASE
         st[i, S_PROC] = proc
         st[i, S_PSTEP] = 0.0
@@ -665,7 +744,7 @@ def step_robot(
         _release_step(i, st, rng, ev, P)
     else:
         move = True
-        fwd, lat, turn = _motor_displacement(i, li, ri, rng, P, motor)
+        fwd, lat, turn = _motor_displacement(i, li, ri, st, rng, P, motor)
     blocked = False
     if move:
         blocked = try_move(i, fwd, lat, turn, st, rng, ev, P)
@@ -673,6 +752,23 @@ def step_robot(
     info[i, I_BLOCKED] = 1.0 if blocked else 0.0
     info[i, I_BUSY] = 0.0 if proc == PROC_NONE else 1.0
     info[i, I_HOLD] = st[i, S_HOLD]
+    v = 0.0
+    dv = 0.0
+    if proc == PROC_NONE:  # the wheels ran this step's command (the next step's delayed one)
+        vl = motor[6, li, ri]
+        vr = motor[7, li, ri]
+        v = 0.5 * (abs(vl) + abs(vr))
+        dv = 0.5 * abs(vl - vr)
+        st[i, S_PREV_L] = li
+        st[i, S_PREV_R] = ri
+    else:  # a procedure drives (and leaves the wheels stopped)
+        st[i, S_PREV_L] = -1.0
+        st[i, S_PREV_R] = -1.0
+    ir = st[i, S_IR_MAX]
+    info[i, I_SPEED] = v
+    info[i, I_SPEED_DIFF] = dv
+    info[i, I_IR_MAX] = ir
+    info[i, I_AVOIDANCE] = v * (1.0 - math.sqrt(dv)) * (1.0 - ir)
     st[i, S_STEP] += 1.0
 
 
@@ -688,6 +784,10 @@ def accumulate(i: int, ev: np.ndarray, info: np.ndarray, acc: np.ndarray, row: i
     acc[row, A_PROXIMITY] += info[i, I_PROXIMITY]
     acc[row, A_BLOCKED] += info[i, I_BLOCKED]
     acc[row, A_BUSY] += info[i, I_BUSY]
+    acc[row, A_SPEED] += info[i, I_SPEED]
+    acc[row, A_SPEED_DIFF] += info[i, I_SPEED_DIFF]
+    acc[row, A_IR_MAX] += info[i, I_IR_MAX]
+    acc[row, A_AVOIDANCE] += info[i, I_AVOIDANCE]
 
 
 # ----------------------------------------------------------------------------------------------- batches

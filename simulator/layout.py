@@ -26,8 +26,8 @@ P_PU_RAISE = 15  # pick-up: raise steps
 P_RE_LOWER = 16  # release: lower steps
 P_RE_OPEN = 17  # release: open steps
 P_RE_RAISE = 18  # release: raise steps
-P_SN_KIND = 19  # sensor noise: 0 none, 1 uniform, 2 gaussian
-P_SN_AMP = 20
+P_SN_KIND = 19  # sensor noise: 0 none, 1 uniform, 2 gaussian, 3 measured (the IR tables' per-pose sd)
+P_SN_AMP = 20  # uniform half-width / gaussian sd, x sensors.noise_scale; measured: sensors.noise_scale
 P_DBIN = 21  # distance binning: 0 nearest, 1 floor
 P_ABIN = 22  # angle binning: 0 nearest, 1 floor
 P_MN_KIND = 23  # motor noise: 0 none, 1 uniform, 2 gaussian, 3 table
@@ -38,7 +38,11 @@ P_FRONT = 27  # fitness term: in front (deg)
 P_START_CLR = 28  # robot start clearance from walls
 P_SPAWN_WALL = 29  # target spawn clearance from walls
 P_SPAWN_ROBOT = 30  # target spawn clearance from the robot
-N_PARAMS = 31
+P_GAIN_JIT = 31  # sensors.gain_jitter j: each epoch, sensor k's reading x a gain drawn in U(1 - j, 1 + j); 0 off
+P_DELAY = 32  # controller.action_delay_ms / 100 ms: the share of a step driven by the previous command; 0 off
+P_TARGET_ON = 33  # 1 if the world has a target (target.present)
+P_GRIPPER_ON = 34  # 1 if the gripper's procedures run (gripper.present); 0: the triggers are ignored
+N_PARAMS = 35
 
 # --- per-robot state ---------------------------------------------------------------------------------
 S_X = 0  # robot centre (mm, world frame)
@@ -55,7 +59,12 @@ S_SPAWNS = 10  # targets placed this epoch (1 at the start, +1 per target releas
 S_STEP = 11  # steps done this epoch
 S_C = 12  # cos(heading), kept with the heading
 S_S = 13  # sin(heading)
-N_STATE = 14
+S_PREV_L = 14  # the previous step's motor states (the delayed command); -1: stopped (epoch start, procedure)
+S_PREV_R = 15
+S_IR_MAX = 16  # the highest IR reading (0..1) of the last observation (the one the controller reads next)
+S_GAIN = 17  # S_GAIN .. S_GAIN + 7: the epoch's sensor gains (sensors.gain_jitter; unused when it is 0)
+S_VAR = 25  # S_VAR .. S_VAR + 7: scratch of sense(): the summed variance of the readings (measured noise)
+N_STATE = 33
 
 PROC_NONE = 0
 PROC_PICKUP = 1
@@ -71,7 +80,11 @@ I_PROXIMITY = 5  # max(0, 1 - gap / near_mm) for a target on the floor, else 0
 I_BLOCKED = 6  # 1 if this step's move was refused (wall)
 I_BUSY = 7  # 1 if a procedure ran this step (the controller's action was ignored)
 I_HOLD = 8  # 1 if holding at the end of the step
-N_INFO = 9
+I_SPEED = 9  # V: mean of the two wheels' |commanded speed| / the table's highest |speed| (0 in a procedure)
+I_SPEED_DIFF = 10  # dv: |left - right| / (2 x the highest |speed|), 0..1 (0 in a procedure)
+I_IR_MAX = 11  # i: the highest of s0..s7 in the observation read at the start of the step
+I_AVOIDANCE = 12  # V (1 - sqrt(dv)) (1 - i): Floreano & Mondada's per-step fitness
+N_INFO = 13
 
 # --- accumulators (per robot and epoch): the 8 event counts, then --------------------------------------
 A_NEAR = 8
@@ -81,7 +94,11 @@ A_HOLDING = 11
 A_PROXIMITY = 12
 A_BLOCKED = 13
 A_BUSY = 14
-N_ACC = 15
+A_SPEED = 15  # the obstacle-avoidance task (Floreano & Mondada 1994), per step: V, the wheels' mean |speed|
+A_SPEED_DIFF = 16  # dv, |left - right| / 2 (speeds normalised by the table's highest |speed|, so 0..1)
+A_IR_MAX = 17  # i, the highest IR reading of the observation the step's command was computed from
+A_AVOIDANCE = 18  # V (1 - sqrt(dv)) (1 - i)
+N_ACC = 19
 
 ACC_TERMS: tuple[str, ...] = (
     "near_steps",
@@ -91,8 +108,12 @@ ACC_TERMS: tuple[str, ...] = (
     "proximity_sum",
     "blocked_steps",
     "busy_steps",
+    "wheel_speed_sum",
+    "wheel_difference_sum",
+    "ir_max_sum",
+    "avoidance_sum",
 )
-"""Names of the accumulator columns after the event counts (A_NEAR ... A_BUSY)."""
+"""Names of the accumulator columns after the event counts (A_NEAR ... A_AVOIDANCE)."""
 
 # --- pick-up outcomes --------------------------------------------------------------------------------
 OUT_WALL = 0  # the footprint is over a wall: wall grasp

@@ -14,6 +14,7 @@ controller through :meth:`Simulator.step` (a test checks it); it only runs faste
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple, Optional, Sequence
 
@@ -25,6 +26,7 @@ from simulator.errors import SimulatorError
 from simulator.events import EVENT_KINDS, N_EVENTS
 from simulator.layout import (
     ACC_TERMS,
+    I_AVOIDANCE,
     I_BEARING,
     I_BLOCKED,
     I_BUSY,
@@ -32,8 +34,11 @@ from simulator.layout import (
     I_GAP,
     I_GRASPABLE,
     I_HOLD,
+    I_IR_MAX,
     I_NEAR,
     I_PROXIMITY,
+    I_SPEED,
+    I_SPEED_DIFF,
     N_ACC,
     N_INFO,
     N_OBS,
@@ -43,7 +48,10 @@ from simulator.layout import (
     P_BO_MM,
     P_BO_N,
     P_DBIN,
+    P_DELAY,
     P_FRONT,
+    P_GAIN_JIT,
+    P_GRIPPER_ON,
     P_H,
     P_HEAD,
     P_MN_AMP,
@@ -63,6 +71,7 @@ from simulator.layout import (
     P_SPAWN_ROBOT,
     P_SPAWN_WALL,
     P_START_CLR,
+    P_TARGET_ON,
     P_THICK,
     P_THRESH,
     P_TIP,
@@ -95,9 +104,19 @@ from simulator.network import (
     new_scratch,
 )
 from simulator.tables import SimTables
-from simulator.world import MOTOR_NOISE_KINDS, SENSOR_NOISE_KINDS, World
+from simulator.world import CONTROL_STEP_S, MOTOR_NOISE_KINDS, SENSOR_NOISE_KINDS, World
 
-__all__ = ["Simulator", "StepResult", "EvaluationResult", "Trace", "world_params", "INFO_FIELDS"]
+__all__ = [
+    "Simulator",
+    "StepResult",
+    "EvaluationResult",
+    "Trace",
+    "world_params",
+    "world_arrays",
+    "sensor_noise_model",
+    "INFO_FIELDS",
+    "AVOIDANCE_TERMS",
+]
 
 INFO_FIELDS: tuple[str, ...] = (
     "target_gap_mm",
@@ -109,10 +128,32 @@ INFO_FIELDS: tuple[str, ...] = (
     "blocked",
     "busy",
     "holding",
+    "wheel_speed",
+    "wheel_difference",
+    "ir_max",
+    "avoidance",
 )
 """Keys of :attr:`StepResult.info`, one (n,) array each (docs/simulator.md, "Events and the quantities a
 fitness needs")."""
-_INFO_COLUMNS = (I_GAP, I_BEARING, I_NEAR, I_FRONT, I_GRASPABLE, I_PROXIMITY, I_BLOCKED, I_BUSY, I_HOLD)
+_INFO_COLUMNS = (
+    I_GAP,
+    I_BEARING,
+    I_NEAR,
+    I_FRONT,
+    I_GRASPABLE,
+    I_PROXIMITY,
+    I_BLOCKED,
+    I_BUSY,
+    I_HOLD,
+    I_SPEED,
+    I_SPEED_DIFF,
+    I_IR_MAX,
+    I_AVOIDANCE,
+)
+AVOIDANCE_TERMS: tuple[str, ...] = ("wheel_speed_sum", "wheel_difference_sum", "ir_max_sum", "avoidance_sum")
+"""The terms of Floreano & Mondada's (1994) obstacle-avoidance fitness in :attr:`EvaluationResult.terms`,
+each summed over an epoch's steps (divide by ``steps`` for the per-step mean): V, dv, i and
+V (1 - sqrt(dv)) (1 - i) (docs/simulator.md, "Events and the quantities a fitness needs")."""
 _FLAG_FIELDS = {"near", "front", "graspable", "blocked", "busy", "holding"}
 _U64 = 2**64
 _check = bind(SimulatorError)
@@ -124,7 +165,11 @@ _NO_ACTIONS = np.zeros((1, 4), dtype=np.int64)
 
 
 def world_params(world: World) -> np.ndarray:
-    """The kernel's parameter vector of a world (layout ``simulator.layout.P_*``)."""
+    """The kernel's parameter vector of a world (layout ``simulator.layout.P_*``).
+
+    ``sensors.noise_scale`` is folded into ``P_SN_AMP`` (the amplitude times the scale; for the ``measured``
+    noise, the scale itself: it multiplies the tables' sd), so a scale of 1 leaves the paper's value exact.
+    """
     p = np.zeros(N_PARAMS)
     g = world.gripper
     p[P_W], p[P_H] = world.arena.width_mm, world.arena.height_mm
@@ -142,7 +187,11 @@ def world_params(world: World) -> np.ndarray:
     p[P_RE_LOWER], p[P_RE_OPEN], p[P_RE_RAISE] = re.lower_steps, re.open_steps, re.raise_steps
     s, m = world.sensors, world.motors
     p[P_SN_KIND] = SENSOR_NOISE_KINDS.index(s.noise.kind)
-    p[P_SN_AMP] = s.noise.amplitude
+    p[P_SN_AMP] = s.noise_scale if s.noise.kind == "measured" else s.noise.amplitude * s.noise_scale
+    p[P_GAIN_JIT] = s.gain_jitter
+    p[P_DELAY] = world.controller.action_delay_ms / (1000.0 * CONTROL_STEP_S)
+    p[P_TARGET_ON] = 1.0 if world.target.present else 0.0
+    p[P_GRIPPER_ON] = 1.0 if world.gripper.present else 0.0
     p[P_DBIN] = 0 if s.distance_binning == "nearest" else 1
     p[P_ABIN] = 0 if s.angle_binning == "nearest" else 1
     p[P_MN_KIND] = MOTOR_NOISE_KINDS.index(m.noise.kind)
@@ -153,6 +202,44 @@ def world_params(world: World) -> np.ndarray:
     p[P_SPAWN_WALL] = world.target.spawn_wall_clearance_mm
     p[P_SPAWN_ROBOT] = world.target.spawn_robot_clearance_mm
     return p
+
+
+def sensor_noise_model(tables: SimTables, world: World) -> str:
+    """One line saying which sensor noise these tables and this world give (for the measured noise, whether
+    the tables hold a spread or the world's amplitude stands in for it)."""
+    s = world.sensors
+    scale = "" if s.noise_scale == 1.0 else f" x noise_scale {s.noise_scale:g}"
+    jitter = f"; sensor gains jittered per epoch in 1 +- {s.gain_jitter:g}" if s.gain_jitter > 0 else ""
+    kind, a = s.noise.kind, s.noise.amplitude
+    if kind == "none":
+        text = "no sensor noise"
+    elif kind == "uniform":
+        text = f"uniform sensor noise U(-{a:g}, {a:g}){scale}"
+    elif kind == "gaussian":
+        text = f"gaussian sensor noise N(0, {a:g}){scale}"
+    elif tables.has_spread:
+        text = (
+            f"measured sensor noise: N(0, the IR tables' per-pose sd){scale}; a pose read fewer than twice "
+            f"takes sd {a:g}"
+        )
+    else:
+        text = (
+            f"measured sensor noise asked, but the IR tables hold no spread (one reading per pose, as "
+            f"Evorobot .sam files): every pose in range takes sd sensors.noise.amplitude = {a:g}{scale} instead"
+        )
+    return text + jitter
+
+
+def world_arrays(tables: SimTables, world: World) -> tuple[np.ndarray, ...]:
+    """The tables' kernel arrays for a world (:meth:`SimTables.kernel_arrays`): with the ``measured`` sensor
+    noise the IR arrays carry each pose's sd (``sensors.noise.amplitude`` where a pose has none); a world
+    asking for measured noise from tables without any spread gets a warning that says so."""
+    s = world.sensors
+    if s.noise.kind != "measured":
+        return tables.kernel_arrays(s.distance_binning)
+    if not tables.has_spread:
+        warnings.warn(sensor_noise_model(tables, world), UserWarning, stacklevel=3)
+    return tables.kernel_arrays(s.distance_binning, spread_fallback=s.noise.amplitude)
 
 
 def _seed(seed: Any, what: str = "seed") -> np.uint64:
@@ -196,7 +283,13 @@ class EvaluationResult:
             ``near_steps`` (target on the floor within near_mm), ``front_steps`` (near and within front_deg
             of the heading), ``graspable_steps`` (a pick-up now would grip it), ``holding_steps``,
             ``proximity_sum`` (sum of max(0, 1 - gap/near_mm)), ``blocked_steps`` (moves refused by a
-            wall), ``busy_steps`` (steps run by a procedure).
+            wall), ``busy_steps`` (steps run by a procedure); and the obstacle-avoidance terms of Floreano &
+            Mondada (1994), :data:`AVOIDANCE_TERMS`, sums over the epoch's steps of: ``wheel_speed_sum`` V =
+            (|left| + |right|) / 2 of the commanded wheel speeds, each divided by the motor table's highest
+            |speed| (0..1; 0 in a procedure step), ``wheel_difference_sum`` dv = |left - right| / 2 on the
+            same scale (0..1), ``ir_max_sum`` i = the highest of s0..s7 (0..1, with noise) in the observation
+            the step's command was computed from, ``avoidance_sum`` V (1 - sqrt(dv)) (1 - i). Their
+            fitness is ``avoidance_sum / steps``, averaged over the epochs.
     """
 
     events: np.ndarray
@@ -312,7 +405,7 @@ class Simulator:
         self._arch = architecture.encode()
         self._mem = new_scratch(architecture, self.n_robots, self.ambient)
         self._P = world_params(world)
-        self._arrays = tables.kernel_arrays(world.sensors.distance_binning)
+        self._arrays = world_arrays(tables, world)
         n = self.n_robots
         self._st = np.zeros((n, N_STATE))
         self._rng = np.zeros(n, dtype=np.uint64)
@@ -522,6 +615,8 @@ class Simulator:
         i = self._index(i)
         if self._epoch < 0:
             raise SimulatorError("place_target() before reset(seed=...)")
+        if not self.world.target.present:
+            raise SimulatorError(f"place_target: the world {self.world.name!r} has no target (target.present is false)")
         x, y = _check.check_number("x", x), _check.check_number("y", y)
         w, r = self.world, self.world.target_radius_mm
         if not (r <= x <= w.arena.width_mm - r and r <= y <= w.arena.height_mm - r):
@@ -538,6 +633,8 @@ class Simulator:
         i = self._index(i)
         if self._epoch < 0:
             raise SimulatorError("set_holding() before reset(seed=...)")
+        if holding and not self.world.target.present:
+            raise SimulatorError(f"set_holding: the world {self.world.name!r} has no target (target.present is false)")
         self._st[i, S_HOLD] = 1.0 if holding else 0.0
         self._follow_head(i)
         self._resense(i)

@@ -3,7 +3,8 @@
 :class:`SimTables` holds a wall IR table, a target IR table and a motor table (``calibration.tables``
 objects) and turns them into the kernel's arrays: IR means normalised to 0..1 (raw / 1023), in the
 clockwise angle convention (orientation index i = the object 360/n x i degrees to the robot's right),
-motor displacements with the turn in radians.
+beside them the per-pose standard deviations when the world's sensor noise is ``measured``; motor
+displacements with the turn in radians, and each cell's wheel speeds normalised to -1..1.
 
 :func:`load_tables` reads a folder holding either a table set (``wall.csv``, ``target.csv``,
 ``motor.csv``: :func:`calibration.tables.load_table_set`) or Evorobot's ``.sam`` files (``wall.sam``;
@@ -59,6 +60,10 @@ class SimTables:
                 "motor table: some cells hold no values; fill them (MotorTable.filled()) or measure them"
             )
         m = self.motor
+        v_max = float(max(np.abs(m.speeds_left).max(), np.abs(m.speeds_right).max()))
+        if v_max <= 0:
+            raise SimulatorError("motor table: every wheel speed is 0, so no state moves the robot")
+        left, right = np.meshgrid(m.speeds_left / v_max, m.speeds_right / v_max, indexing="ij")
         motor = np.stack(
             [
                 m.forward_mm,
@@ -67,6 +72,8 @@ class SimTables:
                 np.nan_to_num(m.forward_std_mm),
                 np.nan_to_num(m.lateral_std_mm),
                 np.radians(np.nan_to_num(m.turn_std_deg)),
+                left,
+                right,
             ]
         ).astype(np.float64)
         object.__setattr__(self, "_motor", np.ascontiguousarray(motor))
@@ -91,15 +98,42 @@ class SimTables:
         d = self._ir[name][1]
         return float(0.5 * (d[-2] + d[-1])) if binning == "nearest" else float(d[-1])
 
-    def kernel_arrays(self, distance_binning: str = "nearest") -> tuple[np.ndarray, ...]:
-        """(irw, irt, dw, dt, meta, motor) for :mod:`simulator.kernel`."""
+    @property
+    def has_spread(self) -> bool:
+        """True when the IR tables hold a measured spread: some pose of the wall or the target read more than
+        once. Evorobot's ``.sam`` files hold one value per pose (std 0, count 1): no spread."""
+        return any(bool((t.count >= 2).any()) for t in (self.wall, self.target))
+
+    def spread(self, name: str, fallback_sd: float) -> np.ndarray:
+        """(D, O, 8) the standard deviation of each pose and sensor of IR table ``name``, normalised (/ 1023),
+        clockwise like the means; ``fallback_sd`` (normalised) where a pose holds fewer than 2 readings."""
+        cw = getattr(self, name).to_convention("clockwise")
+        sd = np.nan_to_num(cw.std) / float(RAW_MAX)
+        return np.where(cw.count >= 2, sd, float(fallback_sd))
+
+    def kernel_arrays(
+        self, distance_binning: str = "nearest", spread_fallback: Optional[float] = None
+    ) -> tuple[np.ndarray, ...]:
+        """(irw, irt, dw, dt, meta, motor) for :mod:`simulator.kernel`.
+
+        ``irw``/``irt`` are (D, O, 8) means; with ``spread_fallback`` (for the ``measured`` sensor noise) they
+        are (D, O, 16): ``[..., :8]`` the means, ``[..., 8:]`` :meth:`spread` with that fallback. ``motor`` is
+        (8, NL, NR): forward, lateral, turn, their stds, and the cell's left and right speeds / the highest
+        |speed| of the table.
+        """
         meta = np.zeros((2, 4))
         for k, name in enumerate(("wall", "target")):
             _, dists, step, n_orient = self._ir[name]
             meta[k] = (dists[0], step, self.ir_range_mm(name, distance_binning), n_orient)
+        ir = [self._ir[name][0] for name in ("wall", "target")]
+        if spread_fallback is not None:
+            ir = [
+                np.ascontiguousarray(np.concatenate([mean, self.spread(name, spread_fallback)], axis=2))
+                for mean, name in zip(ir, ("wall", "target"), strict=True)
+            ]
         return (
-            self._ir["wall"][0],
-            self._ir["target"][0],
+            ir[0],
+            ir[1],
             self._ir["wall"][1],
             self._ir["target"][1],
             meta,

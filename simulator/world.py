@@ -57,13 +57,26 @@ __all__ = [
 FORMAT = "khepera-hil world"
 FORMAT_VERSION = 1
 BINNINGS = ("nearest", "floor")
-SENSOR_NOISE_KINDS = ("none", "uniform", "gaussian")
+SENSOR_NOISE_KINDS = ("none", "uniform", "gaussian", "measured")
 MOTOR_NOISE_KINDS = ("none", "uniform", "gaussian", "table")
 
 PathLike = Union[str, "Path"]
 
 CONTROL_STEP_S = 0.1
 """The control step the procedure step counts are counted in (paper 3.3: 100 ms)."""
+
+OPTIONAL_KEYS: dict[str, Any] = {
+    "target.present": True,
+    "gripper.present": True,
+    "sensors.noise_scale": 1.0,
+    "sensors.gain_jitter": 0.0,
+    "controller.action_delay_ms": 0.0,
+}
+"""Keys added to format 1 after its first release, and their defaults (which keep the paper's results).
+
+:meth:`World.to_dict` writes them only when they differ from the default, so a world that uses none of
+them has exactly the file, and the fingerprint (evolution runs, genomes), it had before they existed, and
+an older toolkit still reads it."""
 
 
 def _num(help_text: str, *, minimum: float = 0.0, strict: bool = False) -> Any:
@@ -106,6 +119,10 @@ class TargetSpec:
             "and never inside the lowered gripper's reach"
         ),
     )
+    present: bool = field(
+        default=True,
+        metadata={"help": "false: no target at all (not placed, not sensed, nothing to grip): e.g. obstacle avoidance"},
+    )
 
 
 @dataclass(frozen=True)
@@ -121,6 +138,10 @@ class GripperSpec:
     )
     wall_grasp_margin_mm: float = field(
         default=1.0, metadata=_num("closing with the footprint over or within this of a wall is a wall grasp")
+    )
+    present: bool = field(
+        default=True,
+        metadata={"help": "false: the pick-up and release triggers are ignored (no procedure ever runs)"},
     )
 
     @property
@@ -174,7 +195,13 @@ class NoiseSpec:
     """A noise model: ``kind`` and its ``amplitude`` (meaning depends on where it is used)."""
 
     kind: str = "none"
-    amplitude: float = field(default=0.0, metadata=_num("uniform: half-width; gaussian: std; table: std scale"))
+    amplitude: float = field(
+        default=0.0,
+        metadata=_num(
+            "uniform: half-width; gaussian: std; table: std scale; measured: the std of a pose whose table "
+            "holds no spread (fewer than 2 readings, e.g. Evorobot .sam files)"
+        ),
+    )
 
 
 @dataclass(frozen=True)
@@ -182,12 +209,20 @@ class SensorSpec:
     """IR look-up: binning of distance and angle, and the noise added after summing and clipping.
 
     Noise is additive on the normalised reading (0..1 = raw 0..1023): ``uniform`` adds U(-a, a),
-    ``gaussian`` adds N(0, a); the result is clipped to 0..1.
+    ``gaussian`` adds N(0, a), ``measured`` adds N(0, sd) with sd the IR tables' own standard deviation of
+    the poses that make the reading (summed over the objects in range as variances; ``a`` where a pose holds
+    no spread); the result is clipped to 0..1. The envelope: ``noise_scale`` multiplies the noise of every
+    kind; ``gain_jitter`` j multiplies each sensor's reading, before the clip at 1, by a gain drawn per epoch
+    in U(1 - j, 1 + j) (docs/simulator.md, "Sensors").
     """
 
     distance_binning: str = "nearest"
     angle_binning: str = "nearest"
     noise: NoiseSpec = field(default_factory=lambda: NoiseSpec("uniform", 0.05))
+    noise_scale: float = field(default=1.0, metadata=_num("multiplies the noise of any kind (1: as given)"))
+    gain_jitter: float = field(
+        default=0.0, metadata=_num("per-epoch gain of each sensor drawn in U(1 - j, 1 + j); 0: off (below 1)")
+    )
 
 
 @dataclass(frozen=True)
@@ -207,6 +242,13 @@ class ControllerSpec:
 
     threshold: float = field(
         default=0.75, metadata=_num("pick-up / release output above this triggers (Evorobot*: 0.75)")
+    )
+    action_delay_ms: float = field(
+        default=0.0,
+        metadata=_num(
+            "sensing-to-action delay: the first this-many ms of a step still run the previous step's motor "
+            "command (0..100; 0: the command acts at once, as the paper)"
+        ),
     )
 
 
@@ -307,6 +349,11 @@ class World:
         }
         for key in _SECTIONS:
             out[key] = dataclasses.asdict(getattr(self, key))
+        for dotted, default in OPTIONAL_KEYS.items():  # written only when used (see OPTIONAL_KEYS)
+            section, key = dotted.split(".")
+            value = out[section][key]
+            if value == default and type(value) is type(default):
+                del out[section][key]
         return out
 
     def save(self, path: PathLike) -> Path:
@@ -318,6 +365,9 @@ class World:
     def override(self, changes: Mapping[str, Any]) -> "World":
         """A copy with dotted keys changed, e.g. ``{"sensors.noise.kind": "none", "arena.width_mm": 800}``."""
         data = self.to_dict()
+        for dotted, default in OPTIONAL_KEYS.items():
+            section, key = dotted.split(".")
+            data[section].setdefault(key, default)
         for dotted, value in changes.items():
             node: Any = data
             parts = str(dotted).split(".")
@@ -511,6 +561,10 @@ def _section_from(cls: type, value: Any, where: str, path: str) -> Any:
 
 def _coerce(f: dataclasses.Field, value: Any, where: str) -> Any:
     kind = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise WorldError(f"{where} must be true or false, got {value!r}")
+        return value
     if kind == "str":
         if not isinstance(value, str):
             raise WorldError(f"{where} must be a string, got {value!r}")
@@ -532,7 +586,9 @@ def _check_fields(obj: Any, where: str) -> None:
         if dataclasses.is_dataclass(value):
             _check_fields(value, name)
             continue
-        if isinstance(value, str):
+        if isinstance(value, str) or f.type in ("bool", bool):
+            if f.type in ("bool", bool) and not isinstance(value, bool):
+                raise WorldError(f"{name} must be true or false, got {value!r}")
             continue
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
             raise WorldError(f"{name} must be a finite number, got {value!r}")
@@ -562,6 +618,14 @@ def _validate(w: World, where: str) -> None:
         raise WorldError(
             f"controller.threshold must lie strictly between 0 and 1 (logistic outputs), got {w.controller.threshold!r}"
         )
+    if not s.gain_jitter < 1.0:
+        raise WorldError(f"sensors.gain_jitter must be below 1 (a gain 1 +- j stays positive), got {s.gain_jitter!r}")
+    step_ms = 1000.0 * CONTROL_STEP_S
+    if w.controller.action_delay_ms > step_ms:
+        raise WorldError(
+            f"controller.action_delay_ms must be at most one control step ({step_ms:g} ms), "
+            f"got {w.controller.action_delay_ms!r}"
+        )
     if w.fitness_terms.front_deg > 180:
         raise WorldError(f"fitness_terms.front_deg must be <= 180, got {w.fitness_terms.front_deg!r}")
     g, r_robot, r_target = w.gripper, w.robot_radius_mm, w.target_radius_mm
@@ -586,7 +650,7 @@ def _validate(w: World, where: str) -> None:
         )
     target_room = 2 * (r_target + w.target.spawn_wall_clearance_mm)
     reach = g.tip_x_mm + r_target + w.target.spawn_robot_clearance_mm
-    if target_room >= min(a.width_mm, a.height_mm) or a.width_mm - target_room < reach:
+    if w.target.present and target_room >= min(a.width_mm, a.height_mm) or a.width_mm - target_room < reach:
         raise WorldError(
             f"arena ({a.width_mm:g} x {a.height_mm:g} mm) is too small to place a target away from "
             "the walls and out of the robot's reach (target.spawn_*_clearance_mm)"

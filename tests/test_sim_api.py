@@ -58,6 +58,10 @@ def test_same_seed_same_results_other_seed_other_results(tables, genomes):
         "proximity_sum",
         "blocked_steps",
         "busy_steps",
+        "wheel_speed_sum",
+        "wheel_difference_sum",
+        "ir_max_sum",
+        "avoidance_sum",
     }
     assert all(v.shape == (24, 2) for v in a.terms.values())
     assert a.events.sum() > 0 and a.terms["near_steps"].sum() > 0
@@ -178,6 +182,10 @@ def test_step_result_layout(tables):
         "blocked",
         "busy",
         "holding",
+        "wheel_speed",
+        "wheel_difference",
+        "ir_max",
+        "avoidance",
     }
     assert res.info["near"].dtype == bool and res.info["target_gap_mm"].dtype == np.float64
     assert np.all(np.abs(res.info["target_bearing_deg"]) <= 180)

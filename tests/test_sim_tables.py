@@ -63,7 +63,7 @@ def test_kernel_arrays_are_normalised_and_clockwise():
     assert irw.shape == (20, 180, 8) and irw[3, 7, 1] == pytest.approx(8 / 1023)
     assert dw[-1] == 45.0 and meta[0, 1] == 2.0 and meta[0, 2] == 44.0 and meta[0, 3] == 180
     assert t.kernel_arrays("floor")[4][0, 2] == 45.0
-    assert motor.shape == (6, 5, 5) and motor[2, 0, 4] == pytest.approx(np.radians(8.0))
+    assert motor.shape == (8, 5, 5) and motor[2, 0, 4] == pytest.approx(np.radians(8.0))
 
 
 @pytest.mark.real_sweeps

@@ -15,7 +15,7 @@ from simulator.world import load_world, world_names, world_path
 def test_the_packaged_worlds_are_found_by_name():
     assert {"paper", "evorobot"} <= set(world_names())
     assert load_world("evorobot").name == "evorobot" and load_world("paper").name == "paper"
-    with pytest.raises(WorldError, match="no packaged world of that name .*evorobot, paper"):
+    with pytest.raises(WorldError, match="no packaged world of that name .*evorobot, .*paper"):
         world_path("nosuch")
 
 
