@@ -76,14 +76,22 @@ def _num(x: Optional[float], unit: str = "") -> str:
     return f"{x:g}{unit}"
 
 
-def _flatten(d: dict[str, Any], prefix: str = "") -> list[tuple[str, str]]:
+def _flatten(d: dict[str, Any], prefix: str = "", limit: int = 300) -> list[tuple[str, str]]:
+    """Nested provenance as (dotted key, text) rows; lists of objects (a refined table's ``refinements`` and their
+    ``logs``) by index, and a value longer than ``limit`` characters (a refinement's cell list) abbreviated."""
     rows: list[tuple[str, str]] = []
     for key, value in d.items():
         name = f"{prefix}{key}"
         if isinstance(value, dict) and value:
-            rows += _flatten(value, name + ".")
+            rows += _flatten(value, name + ".", limit)
+        elif isinstance(value, list) and value and all(isinstance(v, dict) for v in value):
+            for k, item in enumerate(value):
+                rows += _flatten(item, f"{name}.{k}.", limit)
         else:
-            rows.append((name, str(value)))
+            text = str(value)
+            if len(text) > limit:
+                text = f"[{len(value)} items]" if isinstance(value, list) else text[: limit - 3] + "..."
+            rows.append((name, text))
     return rows
 
 
@@ -287,3 +295,239 @@ def _show_gripper(path: Path) -> None:
     for i in range(len(g) - 1, -1, -1):
         lines.append(f"{_num(g[i]):>6} " + "".join(marks[int(v)] for v in table.outcome[i, ::-1]))
     console.print("\n".join(lines), highlight=False, markup=False)
+
+
+# ------------------------------------------------------------------------------------------------ check and refine
+
+LogsArg = Annotated[
+    list[Path],
+    typer.Argument(
+        help="Cycle logs of khepera download (run.csv, its run.json beside) with the robot's true poses.",
+        show_default=False,
+    ),
+]
+CheckTablesOption = Annotated[
+    Path,
+    typer.Option(
+        "--tables",
+        help="Folder of wall.csv/target.csv/motor.csv tables (or Evorobot .sam files) to compare against.",
+        show_default=False,
+    ),
+]
+CheckWorldOption = Annotated[
+    Optional[str],
+    typer.Option(
+        "--world",
+        help="World file or packaged world (paper, evorobot); default: the one the logs' summaries name.",
+        show_default=False,
+    ),
+]
+PosesOption = Annotated[
+    Optional[list[Path]],
+    typer.Option(
+        "--poses",
+        help="A tracker's pose file (time,x,y,heading: mm, degrees CCW) per LOG, in the same order, for a "
+        "real robot's log without the supervisor's pose columns.",
+        show_default=False,
+    ),
+]
+PosesOffsetOption = Annotated[
+    float,
+    typer.Option("--poses-time-offset", help="The pose file's time at the log's t_s = 0 (seconds)."),
+]
+TargetOption = Annotated[
+    str,
+    typer.Option(
+        "--target",
+        help="log: where the log and its summary say the target was (cycles with it unknown left out); "
+        "none: no target was in the arena.",
+    ),
+]
+
+
+def _read_logs(logs: list[Path], poses: Optional[list[Path]], offset: float, target: str) -> list[Any]:
+    from harness.tablecheck import read_log_cycles
+
+    if poses and len(poses) != len(logs):
+        raise fail(f"--poses: {len(poses)} pose files for {len(logs)} logs (give one per LOG, in order)")
+    return [
+        read_log_cycles(log, poses=poses[k] if poses else None, poses_time_offset=offset, target=target)
+        for k, log in enumerate(logs)
+    ]
+
+
+def _say_logs(cycles: list[Any], notes: list[str]) -> None:
+    for log in cycles:
+        left = ", ".join(f"{v} {k}" for k, v in log.left_out.items()) or "none"
+        console.print(
+            f"{log.path}: {log.n} of {log.control} cycles used (left out: {left}); poses: {log.pose_source}; "
+            f"target: {log.target_source}",
+            highlight=False,
+        )
+    for note in notes:
+        console.print(f"note: {note}", highlight=False)
+
+
+def _f(x: float, digits: int = 1) -> str:
+    return "n/a" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
+
+
+def _say_check(result: Any, top: int) -> None:
+    per = RichTable(
+        title=f"robot - tables, {result.cycles} cycles (raw units 0..1023; in range: an object within the tables' "
+        "range)",
+        title_justify="left",
+    )
+    for col in ("sensor", "position", "n in range", "mean error", "RMS", "RMS, all cycles"):
+        per.add_column(col, justify="left" if col in ("sensor", "position") else "right")
+    for row in result.per_sensor.to_dict(orient="records"):
+        per.add_row(
+            row["sensor"],
+            row["position"],
+            str(row["in_range_n"]),
+            _f(row["in_range_mean_error"]),
+            _f(row["in_range_rms"]),
+            _f(row["rms"]),
+        )
+    console.print(per)
+    worst = result.worst(top)
+    bins = RichTable(
+        title=f"the {len(worst)} bins where they disagree most (at least {result.min_count} readings; angle: "
+        f"the sector's centre +-{result.angle_bin_deg / 2:g} deg, clockwise from the heading)",
+        title_justify="left",
+    )
+    for col in ("nearest", "gap mm", "angle", "sensor", "n", "robot", "tables", "error", "RMS"):
+        bins.add_column(col, justify="left" if col in ("nearest", "sensor") else "right")
+    for row in worst.to_dict(orient="records"):
+        where = row["object"] != "none"
+        bins.add_row(
+            row["object"],
+            f"{row['gap_lo_mm']:g}..{row['gap_hi_mm']:g}" if where else "-",
+            f"{row['angle_deg']:g}" if where else "-",
+            row["sensor"],
+            str(row["n"]),
+            _f(row["robot_mean"]),
+            _f(row["tables_mean"]),
+            _f(row["mean_error"]),
+            _f(row["rms"]),
+        )
+    console.print(bins)
+
+
+@app.command("check")
+def check_command(
+    logs: LogsArg,
+    tables: CheckTablesOption,
+    world: CheckWorldOption = None,
+    out: Annotated[
+        Optional[Path],
+        typer.Option(
+            "--out",
+            "-o",
+            help="Folder for check.csv (every bin), check.json (summary, provenance) and the heat maps "
+            "check_wall.png, check_target.png.",
+            show_default=False,
+        ),
+    ] = None,
+    poses: PosesOption = None,
+    poses_time_offset: PosesOffsetOption = 0.0,
+    target: TargetOption = "log",
+    distance_bin: Annotated[float, typer.Option("--distance-bin", help="Width of the gap bins (mm).")] = 4.0,
+    angle_bin: Annotated[float, typer.Option("--angle-bin", help="Width of the angle sectors (degrees).")] = 30.0,
+    min_count: Annotated[int, typer.Option("--min-count", help="Readings a bin needs to be ranked and drawn.")] = 5,
+    top: Annotated[int, typer.Option("--top", help="How many of the worst bins to print.")] = 10,
+) -> None:
+    """The robot's IR readings against what the tables predict at its true poses: per sensor and per
+    distance/angle bin of the nearest object (docs/tables.md, "Checking and refining tables")."""
+    from khepera_cli.common import cli_errors
+
+    with cli_errors():
+        from harness.tablecheck import check_tables, resolve_world
+        from simulator.tables import load_tables
+
+        cycles = _read_logs(logs, poses, poses_time_offset, target)
+        w, notes = resolve_world(cycles, world)
+        sim_tables = load_tables(tables.resolve())
+        result = check_tables(
+            cycles,
+            sim_tables,
+            w,
+            distance_bin_mm=distance_bin,
+            angle_bin_deg=angle_bin,
+            min_count=min_count,
+            notes=notes,
+        )
+        _say_logs(cycles, result.notes)
+        _say_check(result, top)
+        if out is not None:
+            for path in result.save(out, top=top):
+                console.print(f"wrote {path}", highlight=False)
+
+
+@app.command("refine")
+def refine_command(
+    logs: LogsArg,
+    tables: CheckTablesOption,
+    out: Annotated[
+        Path,
+        typer.Option(
+            "--out", "-o", help="Folder for the refined wall.csv, target.csv and motor.csv.", show_default=False
+        ),
+    ],
+    world: CheckWorldOption = None,
+    poses: PosesOption = None,
+    poses_time_offset: PosesOffsetOption = 0.0,
+    target: TargetOption = "log",
+    sweep_weight: Annotated[
+        Optional[int],
+        typer.Option(
+            "--sweep-weight",
+            help="Weight of the sweep's mean in every cell, in readings (default: the table's own count n).",
+            show_default=False,
+        ),
+    ] = None,
+    min_readings: Annotated[
+        int, typer.Option("--min-readings", help="A cell moves only with at least this many readings from the logs.")
+    ] = 1,
+    force: ForceOption = False,
+) -> None:
+    """Tables moved towards the robot's readings in the cells its logs observed, weighted with the sweep's
+    counts, provenance kept (docs/tables.md, "Checking and refining tables")."""
+    from khepera_cli.common import cli_errors
+
+    with cli_errors():
+        from calibration.tables import TABLE_SET_FILES
+        from harness.refine import refine_tables
+        from harness.tablecheck import check_tables, resolve_world
+        from simulator.tables import load_tables
+
+        if out.exists() and tables.exists() and out.resolve() == tables.resolve():
+            raise fail(f"--out {out}: is the --tables folder; write the refined tables to another folder")
+        existing = [name for name in TABLE_SET_FILES.values() if (out / name).exists()]
+        if existing and not force:
+            raise fail(f"{out / existing[0]}: already exists (use --force to overwrite)")
+        cycles = _read_logs(logs, poses, poses_time_offset, target)
+        w, notes = resolve_world(cycles, world)
+        sim_tables = load_tables(tables.resolve())
+        refinement = refine_tables(cycles, sim_tables, w, sweep_weight=sweep_weight, min_readings=min_readings)
+        _say_logs(cycles, notes)
+        left = ", ".join(f"{v} {k}" for k, v in refinement.cycles_left_out.items()) or "none"
+        console.print(
+            f"{refinement.cycles_used} cycles saw exactly one object in the tables' range (left out: {left})",
+            highlight=False,
+        )
+        for name in ("wall", "target"):
+            n = refinement.log_counts[name]
+            console.print(
+                f"{name}: {refinement.cells_moved(name)} of {n.size} cells moved with {int(n.sum())} readings; "
+                f"weight: {refinement.weights[name]}",
+                highlight=False,
+            )
+        written = refinement.save(out)
+        before = check_tables(cycles, sim_tables, w).rms_in_range
+        after = check_tables(cycles, load_tables(out.resolve()), w).rms_in_range
+        console.print(
+            f"check RMS in range on these logs: {before:.1f} with {tables}, {after:.1f} with {out}", highlight=False
+        )
+        for path in written:
+            console.print(f"wrote {path}", highlight=False)
