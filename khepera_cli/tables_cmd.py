@@ -1,7 +1,9 @@
-"""``khepera tables``: inspect, plot, import and export calibration tables.
+"""``khepera tables``: inspect, plot, import and export calibration tables; check them against the robot's own
+logs and refine them from those logs.
 
 Thin: each command parses its options, calls :mod:`calibration.tables` / :mod:`calibration.sam` /
-:mod:`calibration.plots`, and renders the result with rich. Any table fault or file error is one line on
+:mod:`calibration.plots` (``check``: :mod:`harness.tablecheck`; ``refine``: :mod:`harness.refine`), and renders
+the result with rich. Any table fault or file error is one line on
 stderr and exit code 1.
 """
 
@@ -20,7 +22,8 @@ from calibration.tables import IRTable, MotorTable, ir_sensor_summary, load_tabl
 from khepera_cli.common import console, fail, say_table_warnings
 
 app = typer.Typer(
-    help="Inspect, plot, import and export calibration tables (format: docs/tables.md).",
+    help="Inspect, plot, import and export calibration tables, and check and refine them from the robot's logs "
+    "(format: docs/tables.md).",
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
