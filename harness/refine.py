@@ -30,7 +30,7 @@ import numpy as np
 
 from calibration.tables import RAW_MAX, TABLE_SET_FILES, IRTable, make_provenance, save_table
 from harness.errors import HarnessError
-from harness.tablecheck import OBJECTS, LogCycles, objects_in_range
+from harness.tablecheck import OBJECTS, LogCycles, _check_poses, objects_in_range
 from khepera_common.checks import bind
 from khepera_common.files import ensure_dir
 from simulator.tables import SimTables
@@ -126,6 +126,7 @@ def refine_tables(
     used = 0
     log_entries = []
     for li, log in enumerate(logs):
+        _check_poses(log, world)  # done by resolve_world already; idempotent
         objs = objects_in_range(log, tables, world)
         used_here = 0
         for k, cells in enumerate(objs.cells):

@@ -78,7 +78,7 @@ TARGET_MODES = ("log", "none")
 ``none``: no target was in the arena (every cycle is walls only)."""
 OBJECTS = ("wall", "target")
 _check = bind(HarnessError)
-_NEW_TARGET = re.compile(r"put a new target at \((-?[0-9.]+), (-?[0-9.]+)\)")
+_NEW_TARGET = re.compile(r"(?<!not )put a new target at \((-?[0-9.]+), (-?[0-9.]+)\)")  # not "could not put"
 _CLAMP_MM = 2.0  # a pose overlapping a wall by up to this is put against it (tracker noise, float rounding)
 
 
@@ -615,6 +615,8 @@ def check_tables(
     if abs(360.0 / abin - round(360.0 / abin)) > 1e-9 or abin > 360:
         raise HarnessError(f"angle_bin_deg must divide 360 into whole sectors, got {angle_bin_deg!r}")
     min_count = _check.positive_int("min_count", min_count)
+    for log in logs:
+        _check_poses(log, world)  # done by resolve_world already; idempotent
     names, positions = tables.wall.sensor_names, tables.wall.sensor_positions
     parts = []
     for log in logs:

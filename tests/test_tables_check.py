@@ -270,17 +270,18 @@ def test_the_target_follows_the_placements_and_the_events(tmp_path):
         return (300.0, 175.0, 0.0, [0] * 8, list(events), note)
 
     rows = [row(), row(), row(), row(["pickup_success"]), row()]
-    rows += [row(["release_outside"], "supervisor put a new target at (450.0, 100.0)"), row()]
-    rows += [row(["target_displaced"]), row(), row()]
+    rows += [row(["release_outside"], "supervisor could not put a new target at (9.0, 9.0): overlaps"), row()]
+    rows += [row([], "supervisor put a new target at (450.0, 100.0)"), row()]
+    rows += [row(["target_displaced"]), row()]  # pushed or knocked: where to is not known
     path = write_log(tmp_path / "t.csv", rows, summary=summary_for(target=(100.0, 80.0)))
     log = read_log_cycles(path)
-    assert list(log.step) == [0, 1, 2, 3, 4, 5, 6]  # 7..9: pushed or knocked, where to is not known
-    assert log.left_out == {"target's position unknown": 3}
+    assert list(log.step) == [0, 1, 2, 3, 4, 5, 6, 7, 8]
+    assert log.left_out == {"target's position unknown": 2}
     assert np.allclose(log.target[:3], [100.0, 80.0])
-    assert np.isnan(log.target[3:6]).all()  # held, then out of the arena
-    assert np.allclose(log.target[6], [450.0, 100.0])  # put back after the release outside
+    assert np.isnan(log.target[3:8]).all()  # held, then out of the arena and not put back at once
+    assert np.allclose(log.target[8], [450.0, 100.0])  # put back: from the next cycle on
     none = read_log_cycles(path, target="none")
-    assert none.n == 10 and np.isnan(none.target).all()
+    assert none.n == 11 and np.isnan(none.target).all()
 
 
 def test_a_log_without_placements_needs_target_none(tmp_path):
