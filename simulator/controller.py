@@ -19,6 +19,9 @@ for that wheel (equal-width bins over [0, 1]); a trigger fires when its output e
 
 :func:`forward` and :func:`decode` are numba-compiled and used inside the simulator's kernel; Python
 calls them too (one robot at a time), e.g. through :class:`PerceptronController` on the real robot.
+Other controllers (inputs by name, a hidden layer, Elman, tanh) are :mod:`simulator.network`, whose
+``PAPER`` architecture is this perceptron (its forward pass is :func:`forward`), and
+:class:`PerceptronController` is ``NetworkController(PAPER, ...)``.
 """
 
 from __future__ import annotations

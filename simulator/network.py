@@ -85,11 +85,12 @@ AMBIENT_DARK = 500.0 / RAW_FULL_SCALE
 """The simulator's default ambient input: the Khepera's dark reading (about 500 of 1023; the mock robot's
 ``ambient_dark``, KSim's) normalised as the IR (raw / 1023)."""
 
-# --- sources: what an input reads (indices into a virtual vector) ------------------------------------------
+# --- sources: what an input reads (indices into the first N_SOURCES values of the scratch) ---------------
 SRC_BARRIER = 8  # 0..7 are the IR sensors, observation[0..7]
 SRC_HOLDING = 9
 SRC_AMBIENT = 10  # 10..17
 SRC_BIAS = 18
+N_SOURCES = 19
 
 # --- the int64 encoding of an architecture (Architecture.encode) -------------------------------------------
 E_PAPER = 0  # 1: the paper's perceptron exactly (simulator.controller.forward, the fast path)
@@ -102,9 +103,12 @@ E_NPAR = 6  # parameters per robot
 E_HEAD = 7  # then 2 * n_in source indices (a, b: the input is src[a], or the mean when b != a), then n_out roles
 
 # --- the per-robot scratch (float64, scratch_size(arch) values) ---------------------------------------------
-M_AMBIENT = 0  # 8 ambient values (constants of the run), then 1.0 (the bias source)
-M_ONE = 8
-M_X = 9  # n_in inputs of this step, then H context values (the previous hidden state), then H hidden values
+# The sources first (the observation and holding, copied in at each step; the 8 ambient values and 1.0,
+# constants of the run), then the n_in inputs of this step, H context values (the previous hidden state)
+# and H hidden values.
+M_AMBIENT = SRC_AMBIENT
+M_ONE = SRC_BIAS
+M_X = N_SOURCES
 
 _SENSOR = re.compile(r"s([0-7])")
 _MEAN = re.compile(r"mean\(\s*s([0-7])\s*,\s*s([0-7])\s*\)")
@@ -417,15 +421,6 @@ def check_parameters(weights: Any, architecture: Architecture, *, batch: bool = 
 
 
 @njit(**_INLINE)
-def _source(j: int, obs: np.ndarray, holding: float, mem: np.ndarray) -> float:
-    if j <= SRC_BARRIER:
-        return obs[j]
-    if j == SRC_HOLDING:
-        return holding
-    return mem[j - SRC_AMBIENT]  # the ambient constants and the bias 1.0 (M_AMBIENT = 0, M_ONE = 8)
-
-
-@njit(**_INLINE)
 def _activate(a: float, tanh: bool) -> float:
     if tanh:
         return math.tanh(a)
@@ -448,8 +443,9 @@ def forward_network(
 
     ``arch`` from :meth:`Architecture.encode`; ``params`` (n_parameters,); ``obs`` the 9-value observation
     (8 IR in 0..1, the barrier); ``holding`` the holding flag; ``mem`` the robot's scratch
-    (:func:`new_scratch`: ambient, bias, inputs, context, hidden; the context is updated here). A trigger
-    the architecture does not have reads 0 (never fires).
+    (:func:`new_scratch`: the sources with the ambient constants and the bias, the inputs, the context,
+    the hidden units; the context is updated here). A trigger the architecture does not have reads 0
+    (never fires).
     """
     if arch[E_PAPER] != 0:
         perceptron_forward(params, obs, out)
@@ -458,13 +454,13 @@ def forward_network(
     nh = arch[E_NHID]
     n_out = arch[E_NOUT]
     tanh = arch[E_ACT] == 1
+    for j in range(SRC_HOLDING):  # the sources: one array (a branchy lookup per input cost ~200 ns a step)
+        mem[j] = obs[j]
+    mem[SRC_HOLDING] = holding
     for k in range(n_in):
         a = arch[E_HEAD + 2 * k]
         b = arch[E_HEAD + 2 * k + 1]
-        if a == b:
-            mem[M_X + k] = _source(a, obs, holding, mem)
-        else:
-            mem[M_X + k] = 0.5 * (_source(a, obs, holding, mem) + _source(b, obs, holding, mem))
+        mem[M_X + k] = mem[a] if a == b else 0.5 * (mem[a] + mem[b])
     roles = E_HEAD + 2 * n_in
     for r in range(4):
         out[r] = 0.0
