@@ -24,7 +24,7 @@ from simulator.errors import SimulatorError
 from simulator.plot import MARKERS, plot_paths
 from simulator.world import World
 
-__all__ = ["RobotPath", "read_robot_path", "plot_download_log"]
+__all__ = ["RobotPath", "read_robot_path", "plot_download_log", "animate_download_log", "run_world"]
 
 PathLike = Union[str, Path]
 
@@ -125,3 +125,80 @@ def plot_download_log(
         )
     except SimulatorError as exc:
         raise HarnessError(str(exc)) from None
+
+
+def animate_download_log(
+    log: PathLike,
+    path: PathLike,
+    world: Optional[World] = None,
+    title: Optional[str] = None,
+    *,
+    every: int = 10,
+    fps: int = 10,
+) -> Path:
+    """An animated GIF of a downloaded run, drawn like ``khepera simulate --animate``
+    (:func:`simulator.plot.animate_run`), from the cycle log's true poses (the mock's supervisor; a real
+    robot's log has none unless a tracker wrote them) and, where the log has them, the target's true
+    position (``true_target_x``/``true_target_y``; a log without them shows no target).
+
+    Raises:
+        HarnessError: the log has no ground-truth pose, or the file name is not ``.gif``.
+    """
+    from simulator.plot import animate_run
+
+    rows = [r for r in read_cycle_log(log) if r["true_x"] != "" and r["true_y"] != "" and r["true_heading"] != ""]
+    if not rows:
+        raise HarnessError(
+            f"{log}: no ground-truth pose in the log (a real robot's log, or one written before the "
+            "true_x/true_y columns); nothing to animate"
+        )
+
+    def num(row: dict, key: str) -> float:
+        v = row.get(key, "")
+        return float(v) if v not in ("", None) else float("nan")
+
+    released = np.cumsum([r["truth_events"].split(";").count("release_outside") for r in rows])
+    robot_path = read_robot_path(log)
+    world = world if world is not None else World.paper()
+    try:
+        return animate_run(
+            path,
+            x=np.array([float(r["true_x"]) for r in rows]),
+            y=np.array([float(r["true_y"]) for r in rows]),
+            heading_deg=np.array([float(r["true_heading"]) for r in rows]),
+            holding=np.array([1.0 if r["holding"] in ("1", "True", "true") else 0.0 for r in rows]),
+            target_x=np.array([num(r, "true_target_x") for r in rows]),
+            target_y=np.array([num(r, "true_target_y") for r in rows]),
+            epoch=np.array([int(r["epoch"]) for r in rows]),
+            released=released,
+            start_xy=robot_path.start,
+            world=world,
+            every=every,
+            fps=fps,
+            title=title or "robot run (mock ground truth)",
+        )
+    except SimulatorError as exc:
+        raise HarnessError(str(exc)) from None
+
+
+def run_world(log: PathLike, override: Optional[PathLike] = None) -> tuple[World, str]:
+    """The world of a logged run, for its drawings: ``override`` (a file or a packaged name), else the one
+    its summary (``run.json``) names when that loads, else the paper's; with a note saying which."""
+    from simulator.world import load_world
+
+    if override is not None:
+        return load_world(override), f"world {override} (--world)"
+    summary = summary_path_for(log)
+    name = None
+    if summary.is_file():
+        try:
+            data = json.loads(summary.read_text(encoding="utf-8"))
+            name = data.get("world") if isinstance(data, dict) else None
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+            name = None
+    if isinstance(name, str) and name:
+        try:
+            return load_world(name), f"world {name!r} from the run's summary"
+        except SimulatorError:
+            pass
+    return World.paper(), "the paper's world (the run's summary names no packaged world)"

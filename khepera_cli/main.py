@@ -5,6 +5,7 @@ from __future__ import annotations
 import typer
 
 from khepera_cli import (
+    animate_cmd,
     calibrate_cmd,
     doctor_cmd,
     download_cmd,
@@ -38,6 +39,7 @@ app.command("report")(evolve_cmd.report_command)
 app.command("download")(download_cmd.download_command)
 app.command("compare")(download_cmd.compare_command)
 app.command("placement-sheet")(sheet_cmd.placement_sheet_command)
+app.command("animate")(animate_cmd.animate_command)
 app.command("replicate")(replicate_cmd.replicate_command)
 app.command("demo")(demo_cmd.demo_command)
 

@@ -10,10 +10,11 @@ import numpy as np
 from simulator.errors import SimulatorError
 from simulator.events import EVENT_KINDS
 from simulator.sim import Trace
+from simulator.world import World
 
 EVENT_KINDS_INDEX = {k: i for i, k in enumerate(EVENT_KINDS)}
 
-__all__ = ["plot_trace", "plot_paths", "animate_trace", "MARKERS"]
+__all__ = ["plot_trace", "plot_paths", "animate_trace", "animate_run", "MARKERS"]
 
 #: How each event is marked: (matplotlib marker, colour, label).
 MARKERS: dict[str, tuple[str, str, str]] = {
@@ -103,12 +104,56 @@ def animate_trace(
     fps: int = 10,
     title: Optional[str] = None,
 ) -> Path:
-    """An animated GIF of a run: the arena, the robot (its body, its heading, its gripper green while it
-    holds the target), the target, the epoch's path so far and the objects released outside so far; one
-    frame every ``every`` control steps (``every=10``, ``fps=10``: one second of the robot per second).
+    """An animated GIF of a simulated run (:func:`animate_run` on the trace's arrays).
 
     Raises:
         SimulatorError: a bad ``every``/``fps`` or a file name that is not ``.gif``.
+    """
+    return animate_run(
+        path,
+        x=trace.x,
+        y=trace.y,
+        heading_deg=trace.heading_deg,
+        holding=trace.holding,
+        target_x=trace.target_x,
+        target_y=trace.target_y,
+        epoch=trace.epoch,
+        released=np.cumsum(trace.events[:, EVENT_KINDS_INDEX["release_outside"]]),
+        start_xy=trace.start[:, :2],
+        world=trace.world,
+        every=every,
+        fps=fps,
+        title=title or "simulated run",
+    )
+
+
+def animate_run(
+    path: Union[str, Path],
+    *,
+    x: np.ndarray,
+    y: np.ndarray,
+    heading_deg: np.ndarray,
+    holding: np.ndarray,
+    target_x: np.ndarray,
+    target_y: np.ndarray,
+    epoch: np.ndarray,
+    released: np.ndarray,
+    start_xy: Union[Mapping[int, Sequence[float]], np.ndarray, None],
+    world: World,
+    every: int = 10,
+    fps: int = 10,
+    title: str = "run",
+) -> Path:
+    """An animated GIF of a run, from any source (a simulator trace, a robot's cycle log with true poses).
+
+    The arena, the robot (its body, its heading, its gripper green while it holds the target), the target
+    (not drawn in a frame where its position is NaN: unknown, or carried out of the arena), the epoch's path
+    so far and the objects released outside so far; one frame every ``every`` control steps (``every=10``,
+    ``fps=10``: one second of the robot per second). Arrays have one entry per control step; ``start_xy``
+    gives each epoch's start position (indexed by epoch number), or None.
+
+    Raises:
+        SimulatorError: a bad ``every``/``fps``, a file name that is not ``.gif``, arrays of unequal length.
     """
     import matplotlib
 
@@ -123,12 +168,21 @@ def animate_trace(
     for name, v in (("every", every), ("fps", fps)):
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
             raise SimulatorError(f"{name} must be a positive integer, got {v!r}")
-    w, h = trace.world.arena.width_mm, trace.world.arena.height_mm
-    rr, tr = trace.world.robot_radius_mm, trace.world.target_radius_mm
-    head = trace.world.gripper.head_distance_mm
-    n = int(trace.x.size)
+    cols = [np.asarray(a, dtype=float) for a in (x, y, heading_deg, holding, target_x, target_y, epoch, released)]
+    n = int(cols[0].size)
+    if n == 0 or any(c.shape != (n,) for c in cols):
+        raise SimulatorError(f"animation: {n} steps, and every array must have one value per step")
+    x, y, heading_deg, holding, target_x, target_y, epoch, released = cols
+    if start_xy is None:
+        starts: dict[int, tuple[float, float]] = {}
+    elif isinstance(start_xy, np.ndarray):
+        starts = {e: (float(r[0]), float(r[1])) for e, r in enumerate(start_xy)}
+    else:
+        starts = {int(e): (float(v[0]), float(v[1])) for e, v in start_xy.items()}
+    w, h = world.arena.width_mm, world.arena.height_mm
+    rr, tr = world.robot_radius_mm, world.target_radius_mm
+    head = world.gripper.head_distance_mm
     frames = list(range(0, n, every)) + ([n - 1] if (n - 1) % every else [])
-    released = np.cumsum(trace.events[:, EVENT_KINDS_INDEX["release_outside"]])
     fig, ax = plt.subplots(figsize=(6.0, 3.9), dpi=80)
     ax.add_patch(Rectangle((0, 0), w, h, fill=False, lw=1.5, color="black"))
     ax.set_xlim(-15, w + 15)
@@ -141,25 +195,30 @@ def animate_trace(
     ax.add_patch(body)
     ax.add_patch(target)
     (nose,) = ax.plot([], [], lw=2.0, color="tab:blue")
-    label = ax.text(0, h + 4, "", fontsize=8, va="bottom")
-    title_text = title or "simulated run"
+    label = ax.text(0, h + 4, "", fontsize=7, va="bottom")
 
     def draw(k: int):
-        e = int(trace.epoch[k])
-        sel = np.flatnonzero(trace.epoch[: k + 1] == e)
-        trail.set_data(np.r_[trace.start[e, 0], trace.x[sel]], np.r_[trace.start[e, 1], trace.y[sel]])
-        x, y = float(trace.x[k]), float(trace.y[k])
-        a = np.radians(float(trace.heading_deg[k]))
-        body.center = (x, y)
-        holding = bool(trace.holding[k])
-        colour = "tab:green" if holding else "tab:blue"
+        e = int(epoch[k])
+        sel = np.flatnonzero(epoch[: k + 1] == e)
+        px, py = x[sel], y[sel]
+        if e in starts:
+            px, py = np.r_[starts[e][0], px], np.r_[starts[e][1], py]
+        trail.set_data(px, py)
+        xk, yk = float(x[k]), float(y[k])
+        a = np.radians(float(heading_deg[k]))
+        body.center = (xk, yk)
+        held = bool(holding[k])
+        colour = "tab:green" if held else "tab:blue"
         body.set_color(colour)
-        nose.set_data([x, x + head * np.cos(a)], [y, y + head * np.sin(a)])
+        nose.set_data([xk, xk + head * np.cos(a)], [yk, yk + head * np.sin(a)])
         nose.set_color(colour)
-        target.center = (float(trace.target_x[k]), float(trace.target_y[k]))
+        known = bool(np.isfinite(target_x[k]) and np.isfinite(target_y[k]))
+        target.set_visible(known)
+        if known:
+            target.center = (float(target_x[k]), float(target_y[k]))
         label.set_text(
-            f"{title_text} - epoch {e + 1}, step {k + 1}/{n}; "
-            f"{'holding' if holding else 'not holding'}; released outside: {int(released[k])}"
+            f"{title}\nepoch {e + 1}, step {k + 1}/{n}; "
+            f"{'holding' if held else 'not holding'}; released outside: {int(released[k])}"
         )
         return trail, body, nose, target, label
 
