@@ -14,7 +14,10 @@ Prints, one figure a line as ``name: value unit``:
 * the check's RMS error over the cycles with an object within the tables' range (all sensors, raw units 0..1023):
   the default mock against its own tables; the other-gain mock against the default tables before refining, and
   against the refined tables after, on the logs that refined them and on the held-out log, for the sweep's own
-  counts as weights and for ``--sweep-weight 1``.
+  counts as weights and for ``--sweep-weight 1``;
+* when the real Evorobot sweeps are there (``calibration.sam.default_samples_dir``): the mock as it is against
+  them (wall.sam, small.sam, motor.sam), before and after refining them with two other logs of the mock (start
+  seeds 2 and 3; the .sam files hold no counts, so the sweep weighs as one reading a cell), on the seed-1 log.
 """
 
 from __future__ import annotations
@@ -80,6 +83,17 @@ def make_log(path: Path, tables, seed: int, epochs: int, steps: int, response_ma
     return path
 
 
+def real_tables():
+    """The real Evorobot sweeps (wall.sam, small.sam, motor.sam) as tables, or None when they are not there."""
+    from calibration.sam import default_samples_dir
+    from simulator.tables import load_sam_tables
+
+    folder = default_samples_dir()
+    if not (folder / "wall.sam").is_file():
+        return None
+    return load_sam_tables(folder)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--epochs", type=int, default=5)
@@ -129,6 +143,19 @@ def main() -> None:
                 print(f"tables check RMS, other gain, held-out log, before refine: {held_before.rms_in_range:.1f} raw")
             print(f"tables check RMS, other gain, after refine{label}: {after.rms_in_range:.1f} raw")
             print(f"tables check RMS, other gain, held-out log, after refine{label}: {held_after.rms_in_range:.1f} raw")
+
+        real = real_tables()
+        if real is not None:  # the mock as it is against the real robot's sweeps (Evorobot's .sam files: no counts)
+            held_plain, world = [read_log_cycles(plain)], World.paper()
+            train = [
+                read_log_cycles(make_log(folder / f"plain{s}.csv", tables, s, args.epochs, args.steps, None))
+                for s in (2, 3)
+            ]
+            before = check_tables(held_plain, real, world).rms_in_range
+            refine_tables(train, real, world).save(folder / "real-refined")
+            after = check_tables(held_plain, load_tables(folder / "real-refined"), world).rms_in_range
+            print(f"tables check RMS, mock against the Evorobot sweeps: {before:.1f} raw")
+            print(f"tables check RMS, mock against the Evorobot sweeps refined with two other logs: {after:.1f} raw")
 
 
 if __name__ == "__main__":
