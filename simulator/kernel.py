@@ -433,15 +433,21 @@ def sense(
             obs[i, 2 * pair + 1] += amp * z1
     elif kind == 3:  # measured: N(0, sd) with the poses' own sd (amp = sensors.noise_scale)
         for pair in range(4):
-            z0, z1 = _normal_pair(rng, i)
-            obs[i, 2 * pair] += amp * math.sqrt(st[i, S_VAR + 2 * pair]) * z0
-            obs[i, 2 * pair + 1] += amp * math.sqrt(st[i, S_VAR + 2 * pair + 1]) * z1
+            v0 = st[i, S_VAR + 2 * pair]
+            v1 = st[i, S_VAR + 2 * pair + 1]
+            if v0 + v1 > 0.0:  # a pair with no spread (nothing in range) draws nothing
+                z0, z1 = _normal_pair(rng, i)
+                obs[i, 2 * pair] += amp * math.sqrt(v0) * z0
+                obs[i, 2 * pair + 1] += amp * math.sqrt(v1) * z1
+    top = 0.0
     if kind != 0:
         for s in range(8):
-            obs[i, s] = min(max(obs[i, s], 0.0), 1.0)
-    top = obs[i, 0]
-    for s in range(1, 8):
-        top = max(top, obs[i, s])
+            v = min(max(obs[i, s], 0.0), 1.0)
+            obs[i, s] = v
+            top = max(top, v)
+    else:
+        for s in range(8):
+            top = max(top, obs[i, s])
     st[i, S_IR_MAX] = top
     obs[i, 8] = st[i, S_HOLD]
 
@@ -536,8 +542,11 @@ def _motor_displacement(
     this one, to first order in the step's motion (docs/simulator.md, "Motors").
     """
     f = P[P_DELAY]
-    pl = int(st[i, S_PREV_L])
-    pr = int(st[i, S_PREV_R])
+    pl = -1
+    pr = -1
+    if f > 0.0:
+        pl = int(st[i, S_PREV_L])
+        pr = int(st[i, S_PREV_R])
     fwd = _cell(motor, 0, li, ri, pl, pr, f)
     lat = _cell(motor, 1, li, ri, pl, pr, f)
     turn = _cell(motor, 2, li, ri, pl, pr, f)

@@ -547,7 +547,7 @@ class Simulator:
             "heading_deg": math.degrees(float(s[S_H])),
             "target_x": float(s[S_TX]),
             "target_y": float(s[S_TY]),
-            "target_state": "gripped" if s[S_HOLD] else "floor",
+            "target_state": "gripped" if s[S_HOLD] else ("floor" if self.world.target.present else "absent"),
             "holding": bool(s[S_HOLD]),
             "procedure": proc,
             "procedure_step": int(s[S_PSTEP]),

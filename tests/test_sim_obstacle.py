@@ -33,6 +33,7 @@ def test_nothing_but_the_walls_is_sensed_and_nothing_can_be_gripped():
     obs = sim.reset(seed=2)
     st = sim.state()
     assert math.isnan(st["target_x"]) and math.isnan(st["target_y"]) and st["targets_placed"] == 0
+    assert st["target_state"] == "absent"
     assert np.all(sim.place_robot(0, 300.0, 175.0, 0.0) == 0.0)  # the arena's middle: nothing in range
     assert raw(sim.place_robot(0, 300.0, 27.5 + 9.0, 0.0))[0] == 3  # the bottom wall: distance bin 2 (code 3)
     res = sim.step([STAY, STAY, 1, 1])  # both triggers: ignored, the robot drives
