@@ -44,32 +44,50 @@ __all__ = [
 EXECUTORS = ("local", "dask")
 
 _LOCK = threading.Lock()  # numba's default (workqueue) threading layer must not be entered by two threads
-_SIMS: dict[tuple[int, str], Any] = {}
+_SIMS: dict[tuple[int, str, Any], Any] = {}
 _WORKER: dict[str, Any] = {}
 
 
-def _simulator(tables: Any, world_json: str) -> Any:
-    """A Simulator for (tables, world), cached per process (keeps a reference so the id stays valid)."""
+def _simulator(tables: Any, world_json: str, architecture: Any = None) -> Any:
+    """A Simulator for (tables, world, architecture), cached per process (keeps a reference so the id stays
+    valid); ``architecture`` None is the simulator's default (the paper's perceptron)."""
     import json
 
     from simulator import Simulator, World
 
-    key = (id(tables), world_json)
+    key = (id(tables), world_json, architecture)
     sim = _SIMS.get(key)
     if sim is None:
         if len(_SIMS) > 8:
             _SIMS.clear()
-        sim = Simulator(tables, World.from_dict(json.loads(world_json), where="run world"), n_robots=1)
+        world = World.from_dict(json.loads(world_json), where="run world")
+        if architecture is None or _is_paper(architecture):  # the simulator's default
+            sim = Simulator(tables, world, n_robots=1)
+        else:
+            sim = Simulator(tables, world, n_robots=1, architecture=architecture)
         _SIMS[key] = sim
     return sim
 
 
+def _is_paper(architecture: Any) -> bool:
+    from simulator.network import PAPER
+
+    return architecture == PAPER
+
+
 def evaluate_population(
-    tables: Any, world_json: str, weights: np.ndarray, epochs: int, steps: int, seed: int, stream_ids: np.ndarray
+    tables: Any,
+    world_json: str,
+    weights: np.ndarray,
+    epochs: int,
+    steps: int,
+    seed: int,
+    stream_ids: np.ndarray,
+    architecture: Any = None,
 ) -> Any:
     """One population through the simulator (:meth:`simulator.Simulator.evaluate`); returns its result."""
     with _LOCK:
-        sim = _simulator(tables, world_json)
+        sim = _simulator(tables, world_json, architecture)
         return sim.evaluate(weights, epochs=epochs, steps=steps, seed=seed, stream_ids=stream_ids)
 
 
@@ -95,15 +113,17 @@ class Evaluator(abc.ABC):
 
     name = "evaluator"
 
-    def __init__(self, tables: Any, world_json: str, epochs: int, steps: int) -> None:
+    def __init__(self, tables: Any, world_json: str, epochs: int, steps: int, architecture: Any = None) -> None:
         self.tables = tables
         self.world_json = world_json
         self.epochs = int(epochs)
         self.steps = int(steps)
+        self.architecture = architecture
 
     @abc.abstractmethod
-    def submit(self, weights: np.ndarray, seed: int, stream_ids: np.ndarray) -> Any:
-        """Start evaluating ``weights`` (n, 24); returns a future whose result is the evaluation."""
+    def submit(self, weights: np.ndarray, seed: int, stream_ids: np.ndarray, epochs: Optional[int] = None) -> Any:
+        """Start evaluating ``weights`` (n, n_parameters of the architecture) for ``epochs`` (default: the
+        evaluator's) x ``steps``; returns a future whose result is the evaluation."""
 
     def wait_first(self, futures: Iterable[Any]) -> list[Any]:
         done, _ = cf.wait(list(futures), return_when=cf.FIRST_COMPLETED)
@@ -127,11 +147,20 @@ class InlineEvaluator(Evaluator):
 
     name = "inline"
 
-    def submit(self, weights: np.ndarray, seed: int, stream_ids: np.ndarray) -> cf.Future:
+    def submit(self, weights: np.ndarray, seed: int, stream_ids: np.ndarray, epochs: Optional[int] = None) -> cf.Future:
         fut: cf.Future = cf.Future()
         try:
             fut.set_result(
-                evaluate_population(self.tables, self.world_json, weights, self.epochs, self.steps, seed, stream_ids)
+                evaluate_population(
+                    self.tables,
+                    self.world_json,
+                    weights,
+                    epochs or self.epochs,
+                    self.steps,
+                    seed,
+                    stream_ids,
+                    self.architecture,
+                )
             )
         except Exception as exc:  # delivered through result(), like the other evaluators
             fut.set_exception(exc)
@@ -149,8 +178,12 @@ def _worker_init(tables: Any, world_json: str, threads: int) -> None:
     _WORKER["world_json"] = world_json
 
 
-def _worker_evaluate(weights: np.ndarray, epochs: int, steps: int, seed: int, stream_ids: np.ndarray) -> Any:
-    return evaluate_population(_WORKER["tables"], _WORKER["world_json"], weights, epochs, steps, seed, stream_ids)
+def _worker_evaluate(
+    weights: np.ndarray, epochs: int, steps: int, seed: int, stream_ids: np.ndarray, architecture: Any = None
+) -> Any:
+    return evaluate_population(
+        _WORKER["tables"], _WORKER["world_json"], weights, epochs, steps, seed, stream_ids, architecture
+    )
 
 
 class ProcessEvaluator(Evaluator):
@@ -159,9 +192,16 @@ class ProcessEvaluator(Evaluator):
     name = "local"
 
     def __init__(
-        self, tables: Any, world_json: str, epochs: int, steps: int, workers: int, threads: Optional[int] = None
+        self,
+        tables: Any,
+        world_json: str,
+        epochs: int,
+        steps: int,
+        workers: int,
+        threads: Optional[int] = None,
+        architecture: Any = None,
     ) -> None:
-        super().__init__(tables, world_json, epochs, steps)
+        super().__init__(tables, world_json, epochs, steps, architecture)
         self.workers = workers = positive_int("workers", workers, error=EvolveError)
         self.threads = threads if threads is not None else max(1, cores() // workers)
         ctx = multiprocessing.get_context("spawn")
@@ -169,8 +209,10 @@ class ProcessEvaluator(Evaluator):
             max_workers=workers, mp_context=ctx, initializer=_worker_init, initargs=(tables, world_json, self.threads)
         )
 
-    def submit(self, weights: np.ndarray, seed: int, stream_ids: np.ndarray) -> cf.Future:
-        return self._pool.submit(_worker_evaluate, weights, self.epochs, self.steps, seed, stream_ids)
+    def submit(self, weights: np.ndarray, seed: int, stream_ids: np.ndarray, epochs: Optional[int] = None) -> cf.Future:
+        return self._pool.submit(
+            _worker_evaluate, weights, epochs or self.epochs, self.steps, seed, stream_ids, self.architecture
+        )
 
     def close(self) -> None:
         self._pool.shutdown(wait=True, cancel_futures=True)
@@ -185,9 +227,16 @@ class DaskEvaluator(Evaluator):
     name = "dask"
 
     def __init__(
-        self, tables: Any, world_json: str, epochs: int, steps: int, scheduler: Any, connect_timeout: float = 10.0
+        self,
+        tables: Any,
+        world_json: str,
+        epochs: int,
+        steps: int,
+        scheduler: Any,
+        connect_timeout: float = 10.0,
+        architecture: Any = None,
     ) -> None:
-        super().__init__(tables, world_json, epochs, steps)
+        super().__init__(tables, world_json, epochs, steps, architecture)
         try:
             import distributed
         except ImportError:
@@ -203,16 +252,17 @@ class DaskEvaluator(Evaluator):
         self._tables = self._client.scatter(tables, broadcast=True)
         self.scheduler = str(getattr(self._client, "scheduler", scheduler))
 
-    def submit(self, weights: np.ndarray, seed: int, stream_ids: np.ndarray) -> Any:
+    def submit(self, weights: np.ndarray, seed: int, stream_ids: np.ndarray, epochs: Optional[int] = None) -> Any:
         return self._client.submit(
             evaluate_population,
             self._tables,
             self.world_json,
             weights,
-            self.epochs,
+            epochs or self.epochs,
             self.steps,
             seed,
             stream_ids,
+            self.architecture,
             pure=False,
         )
 
@@ -248,15 +298,18 @@ def make_evaluator(
     workers: int = 1,
     scheduler: Optional[Any] = None,
     connect_timeout: float = 10.0,
+    architecture: Any = None,
 ) -> Evaluator:
     """The evaluator for the command line's ``--executor/--workers/--scheduler``.
 
     ``local`` with one worker evaluates in this process; with more, in worker processes. ``dask`` needs
-    ``scheduler`` (an address such as ``tcp://127.0.0.1:8786`` or a ``distributed.Client``).
+    ``scheduler`` (an address such as ``tcp://127.0.0.1:8786`` or a ``distributed.Client``). ``architecture``
+    (a :class:`simulator.network.Architecture`, e.g. ``RunSpec.controller.architecture``) is the network the
+    simulator runs; None is the simulator's default, the paper's perceptron.
     """
     check_executor(executor, workers, scheduler)
     if executor == "dask":
-        return DaskEvaluator(tables, world_json, epochs, steps, scheduler, connect_timeout)
+        return DaskEvaluator(tables, world_json, epochs, steps, scheduler, connect_timeout, architecture=architecture)
     if workers == 1:
-        return InlineEvaluator(tables, world_json, epochs, steps)
-    return ProcessEvaluator(tables, world_json, epochs, steps, workers)
+        return InlineEvaluator(tables, world_json, epochs, steps, architecture)
+    return ProcessEvaluator(tables, world_json, epochs, steps, workers, architecture=architecture)

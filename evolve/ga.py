@@ -33,6 +33,7 @@ __all__ = [
     "random_genes",
     "evaluation_seed",
     "stream_ids",
+    "reevaluation_seed",
     "ranking",
     "reproduce",
     "generator_state",
@@ -51,14 +52,22 @@ def replicate_generator(seed: int, replicate: int) -> np.random.Generator:
     return np.random.Generator(np.random.PCG64(child))
 
 
-def random_genes(rng: np.random.Generator, n: int) -> np.ndarray:
-    """``n`` random genomes: (n, 24) uint8, every gene uniform in 0..255 (generation 0)."""
-    return rng.integers(0, GENE_MAX + 1, size=(n, N_PARAMETERS), dtype=np.uint8)
+def random_genes(rng: np.random.Generator, n: int, n_parameters: int = N_PARAMETERS) -> np.ndarray:
+    """``n`` random genomes: (n, n_parameters) uint8 (the paper: 24), every gene uniform in 0..255 (generation 0)."""
+    return rng.integers(0, GENE_MAX + 1, size=(n, n_parameters), dtype=np.uint8)
 
 
 def evaluation_seed(rng: np.random.Generator) -> int:
     """The simulator seed of one generation, drawn from the replicate's generator."""
     return int(rng.integers(0, MAX_EVALUATION_SEED, dtype=np.int64))
+
+
+def reevaluation_seed(seed: int, replicate: int, generation: int) -> int:
+    """The simulator seed of the re-evaluation of generation ``generation``'s best (a stream of its own:
+    ``SeedSequence(seed, spawn_key=(replicate, 1, generation))``, never drawn from the replicate's generator,
+    so that evolution draws the same with and without re-evaluation)."""
+    ss = np.random.SeedSequence(seed, spawn_key=(int(replicate), 1, int(generation)))
+    return int(ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
 
 
 def stream_ids(config: GAConfig) -> np.ndarray:
@@ -79,17 +88,18 @@ def ranking(fitness: np.ndarray) -> np.ndarray:
 def reproduce(genes: np.ndarray, fitness: np.ndarray, rng: np.random.Generator, config: GAConfig) -> np.ndarray:
     """The next generation: truncation selection, agamic copies, per-bit flips (see the module docstring)."""
     genes = np.asarray(genes)
-    if genes.shape != (config.population, N_PARAMETERS) or genes.dtype != np.uint8:
+    if genes.ndim != 2 or genes.shape[0] != config.population or genes.dtype != np.uint8:
         raise EvolveError(
-            f"genes must be a ({config.population}, {N_PARAMETERS}) uint8 array, got {genes.shape} {genes.dtype}"
+            f"genes must be a ({config.population}, n_parameters) uint8 array, got {genes.shape} {genes.dtype}"
         )
+    n_parameters = genes.shape[1]
     order = ranking(fitness)
     if order.size != config.population:
         raise EvolveError(f"fitness has {order.size} values for a population of {config.population}")
     parents = genes[order[: config.parents]]
     children = np.repeat(parents, config.offspring, axis=0)
-    flips = rng.random((config.population, N_PARAMETERS, BITS_PER_PARAMETER)) < config.mutation_rate
-    children ^= np.packbits(flips, axis=-1, bitorder="big").reshape(config.population, N_PARAMETERS)
+    flips = rng.random((config.population, n_parameters, BITS_PER_PARAMETER)) < config.mutation_rate
+    children ^= np.packbits(flips, axis=-1, bitorder="big").reshape(config.population, n_parameters)
     if config.elitism:
         children[:: config.offspring] = parents
     return children
@@ -121,7 +131,7 @@ class Population:
     rng: np.random.Generator
 
     @classmethod
-    def start(cls, config: GAConfig, seed: int, replicate: int) -> "Population":
+    def start(cls, config: GAConfig, seed: int, replicate: int, n_parameters: int = N_PARAMETERS) -> "Population":
         """Generation 0 of a replicate: random genes from the replicate's generator."""
         rng = replicate_generator(seed, replicate)
-        return cls(generation=0, genes=random_genes(rng, config.population), rng=rng)
+        return cls(generation=0, genes=random_genes(rng, config.population, n_parameters), rng=rng)

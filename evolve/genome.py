@@ -1,17 +1,22 @@
-"""The genotype (8 bits per parameter, direct encoding) and its file, ``genome.json``.
+"""The genotype (direct encoding: 8 bits per parameter, or real-valued) and its file, ``genome.json``.
 
-Encoding (paper section 4.2; Evorobot): each of the controller's 24 parameters (20 weights and 4
-biases, layout of :mod:`simulator.controller`) is one gene, an integer ``g`` in 0..255 (8 bits, most
-significant first in the bit string), decoded linearly onto [-r, +r]::
+Encoding ``"8bit"`` (paper section 4.2; Evorobot): each of the controller's parameters (the paper's perceptron:
+24, 20 weights and 4 biases, layout of :mod:`simulator.controller`) is one gene, an integer ``g`` in 0..255
+(8 bits, most significant first in the bit string), decoded linearly onto [-r, +r]::
 
     w = -r + g * (2 r / 255)         (g = 0 -> -r, g = 255 -> +r; r = weight_range, default 5)
+
+Encoding ``"real"`` (CMA-ES, the OpenAI-ES): the genes are the parameters themselves (``w = g``).
 
 The paper says "192 bits" (24 x 8) in section 4.2 and "22 free parameters (20 weights and 2 biases)"
 in section 6; the network of section 4.1 has 4 output units, each with a bias, so we use 24.
 
-A genome file carries the genes, the decoded weights (key ``"weights"``, so that any tool reading a
-``{"weights": [...]}`` JSON can run it), the architecture and input/output mapping, the thresholds, the
-motor states and the provenance; docs/evolution.md, "genome.json", describes every key.
+A genome file (format version 2) carries the network (``"architecture"``: a
+:meth:`simulator.network.Architecture.to_dict`), the encoding, the genes, the decoded weights (key
+``"weights"``, so that any tool reading a ``{"weights": [...]}`` JSON can run it), the thresholds, the motor
+states and the provenance; docs/evolution.md, "genome.json", describes every key. Version-1 files (the paper's
+perceptron, 8-bit genes, written before architectures) still load, as :data:`simulator.network.PAPER` and
+``"8bit"``.
 :func:`load_genome` validates all of it; it is the one reader of genome files of every command
 (``khepera simulate``, ``download``, ``compare``, ``report``). A bare ``{"weights": [...]}`` file is not a
 genome file: :data:`PLAIN_WEIGHTS_HINT` says how to make one from such weights.
@@ -24,7 +29,7 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Sequence, Union
+from typing import Any, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
@@ -37,6 +42,7 @@ __all__ = [
     "BITS_PER_PARAMETER",
     "N_PARAMETERS",
     "ARCHITECTURE",
+    "ENCODINGS",
     "Genome",
     "decode_genes",
     "encode_weights",
@@ -47,9 +53,14 @@ __all__ = [
 ]
 
 FORMAT = "khepera-hil genome"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+READS_VERSIONS = (1, 2)
 BITS_PER_PARAMETER = 8
 N_PARAMETERS = 24
+"""The paper's perceptron's parameters (:data:`simulator.network.PAPER`); other networks have
+``architecture.n_parameters``."""
+ENCODINGS = ("8bit", "real")
+REAL_MAPPING = "w = g"
 GENE_MAX = 2**BITS_PER_PARAMETER - 1  # 255
 MAPPING = "w = -r + g * (2 r / 255)"
 
@@ -62,7 +73,8 @@ PLAIN_WEIGHTS_HINT = (
     "rounded to 8-bit genes in [-5, 5]; weight_range=R in both calls for a wider range)"
 )
 
-#: The controller of :mod:`simulator.controller`, described for a reader of the file (and checked on load).
+#: The paper's perceptron as version-1 files describe it (checked when one is read; version 2 writes
+#: :meth:`simulator.network.Architecture.to_dict` instead).
 ARCHITECTURE: dict[str, Any] = {
     "kind": "perceptron",
     "hidden_units": 0,
@@ -119,10 +131,11 @@ def _check_range(weight_range: float, where: str = "weight_range") -> float:
     return float(weight_range)
 
 
-def _check_genes(genes: Any, where: str = "genes") -> np.ndarray:
+def _check_genes(genes: Any, where: str = "genes", n: Optional[int] = None) -> np.ndarray:
+    """8-bit genes: integers 0..255 (``n`` per genome when given)."""
     arr = np.asarray(genes)
-    if arr.ndim == 0 or arr.shape[-1] != N_PARAMETERS:
-        raise GenomeError(f"{where} must hold {N_PARAMETERS} genes per genome, got shape {arr.shape}")
+    if arr.ndim == 0 or (n is not None and arr.shape[-1] != n):
+        raise GenomeError(f"{where} must hold {n} genes per genome, got shape {arr.shape}")
     if arr.dtype.kind not in "iu":
         raise GenomeError(f"{where} must be integers 0..{GENE_MAX}, got dtype {arr.dtype}")
     if arr.size and (arr.min() < 0 or arr.max() > GENE_MAX):
@@ -130,8 +143,21 @@ def _check_genes(genes: Any, where: str = "genes") -> np.ndarray:
     return arr.astype(np.uint8)
 
 
+def _check_real(genes: Any, where: str = "genes", n: Optional[int] = None) -> np.ndarray:
+    """Real genes: finite numbers (``n`` per genome when given)."""
+    try:
+        arr = np.asarray(genes, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise GenomeError(f"{where} must be numbers") from None
+    if arr.ndim == 0 or (n is not None and arr.shape[-1] != n):
+        raise GenomeError(f"{where} must hold {n} genes per genome, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise GenomeError(f"{where} must be finite numbers")
+    return arr
+
+
 def decode_genes(genes: Any, weight_range: float = 5.0) -> np.ndarray:
-    """Genes (..., 24) integers 0..255 -> weights (..., 24) float64: ``w = -r + g * 2r / 255``."""
+    """8-bit genes (..., n) integers 0..255 -> weights (..., n) float64: ``w = -r + g * 2r / 255``."""
     g = _check_genes(genes)
     r = _check_range(weight_range)
     return -r + g.astype(np.float64) * (2.0 * r / GENE_MAX)
@@ -148,19 +174,25 @@ def encode_weights(weights: Any, weight_range: float = 5.0) -> np.ndarray:
 
 
 def genes_to_bits(genes: Any) -> str:
-    """The 192-bit string of one genome (8 bits per gene, most significant first)."""
+    """The bit string of one genome of 8-bit genes (8 bits per gene, most significant first; 192 for the paper)."""
     g = _check_genes(genes)
-    if g.shape != (N_PARAMETERS,):
-        raise GenomeError(f"genes must have shape ({N_PARAMETERS},), got {g.shape}")
+    if g.ndim != 1:
+        raise GenomeError(f"genes must have one row, got shape {g.shape}")
     return "".join(format(int(v), "08b") for v in g)
 
 
-def bits_to_genes(bits: str) -> np.ndarray:
+def bits_to_genes(bits: str, n_parameters: int = N_PARAMETERS) -> np.ndarray:
     """Inverse of :func:`genes_to_bits`."""
-    n = N_PARAMETERS * BITS_PER_PARAMETER
+    n = n_parameters * BITS_PER_PARAMETER
     if not isinstance(bits, str) or len(bits) != n or set(bits) - {"0", "1"}:
         raise GenomeError(f"bits must be a string of {n} characters 0/1")
     return np.array([int(bits[k : k + 8], 2) for k in range(0, n, 8)], dtype=np.uint8)
+
+
+def _paper() -> Any:
+    from simulator.network import PAPER
+
+    return PAPER
 
 
 # ----------------------------------------------------------------------------------------------- Genome
@@ -171,11 +203,13 @@ class Genome:
     """One evolved individual: genes, how to decode them, and what is needed to run it.
 
     Attributes:
-        genes: (24,) uint8, one gene per parameter.
-        weight_range: r of the decoding.
+        genes: (n_parameters,): uint8 (encoding ``"8bit"``) or float64 (``"real"``), one gene per parameter.
+        weight_range: r of the 8-bit decoding (unused by real genes).
         threshold: trigger threshold of the pick-up and release outputs (the world's controller threshold).
         speeds_left, speeds_right: the motor table's states (Khepera speed units) the wheel outputs select.
         provenance: where it comes from (run, seed, replicate, generation, fitness, tables, world, ...).
+        architecture: the network (:class:`simulator.network.Architecture`; None: the paper's perceptron).
+        encoding: ``"8bit"`` (default) or ``"real"``.
     """
 
     genes: np.ndarray
@@ -184,11 +218,22 @@ class Genome:
     speeds_left: tuple[float, ...] = ()
     speeds_right: tuple[float, ...] = ()
     provenance: dict[str, Any] = field(default_factory=dict)
+    architecture: Any = None
+    encoding: str = "8bit"
 
     def __post_init__(self) -> None:
-        genes = _check_genes(self.genes)
-        if genes.shape != (N_PARAMETERS,):
-            raise GenomeError(f"genes must have shape ({N_PARAMETERS},), got {genes.shape}")
+        from simulator.network import Architecture
+
+        arch = _paper() if self.architecture is None else self.architecture
+        if not isinstance(arch, Architecture):
+            raise GenomeError(f"architecture must be a simulator.network.Architecture, got {type(arch).__name__}")
+        object.__setattr__(self, "architecture", arch)
+        if self.encoding not in ENCODINGS:
+            raise GenomeError(f"encoding must be one of {', '.join(ENCODINGS)}, got {_plain(self.encoding)}")
+        n = arch.n_parameters
+        genes = _check_genes(self.genes) if self.encoding == "8bit" else _check_real(self.genes)
+        if genes.shape != (n,):
+            raise GenomeError(f"genes must have shape ({n},) for the {arch.describe()}, got {genes.shape}")
         genes = genes.copy()
         genes.setflags(write=False)
         object.__setattr__(self, "genes", genes)
@@ -203,20 +248,30 @@ class Genome:
             raise GenomeError("provenance must be a mapping")
 
     @property
+    def n_parameters(self) -> int:
+        return int(self.architecture.n_parameters)
+
+    @property
     def weights(self) -> np.ndarray:
-        """The 24 decoded parameters (for :func:`simulator.controller.forward`)."""
+        """The decoded parameters (for :meth:`simulator.Simulator.evaluate` with this architecture)."""
+        if self.encoding == "real":
+            return np.array(self.genes, dtype=np.float64)
         return decode_genes(self.genes, self.weight_range)
 
     @property
     def bits(self) -> str:
-        """The 192-bit genotype."""
+        """The bit string of 8-bit genes (192 bits for the paper's perceptron)."""
+        if self.encoding != "8bit":
+            raise GenomeError("real-valued genes have no bit string")
         return genes_to_bits(self.genes)
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Genome):
             return NotImplemented
         return (
-            np.array_equal(self.genes, other.genes)
+            self.encoding == other.encoding
+            and self.architecture == other.architecture
+            and np.array_equal(self.genes, other.genes)
             and self.weight_range == other.weight_range
             and self.threshold == other.threshold
             and self.speeds_left == other.speeds_left
@@ -225,30 +280,40 @@ class Genome:
         )
 
     def to_dict(self) -> dict[str, Any]:
-        """The genome.json object (docs/evolution.md, "genome.json")."""
-        return {
+        """The genome.json object, format version 2 (docs/evolution.md, "genome.json")."""
+        out: dict[str, Any] = {
             "format": FORMAT,
             "format_version": FORMAT_VERSION,
-            "genes": [int(g) for g in self.genes],
-            "bits": self.bits,
-            "encoding": {
+            "architecture": self.architecture.to_dict(),
+            "encoding": self.encoding,
+            "n_parameters": self.n_parameters,
+        }
+        if self.encoding == "8bit":
+            out["genes"] = [int(g) for g in self.genes]
+            out["bits"] = self.bits
+            out["decoding"] = {
                 "bits_per_parameter": BITS_PER_PARAMETER,
-                "n_parameters": N_PARAMETERS,
                 "weight_range": self.weight_range,
                 "mapping": MAPPING,
                 "bit_order": "msb-first",
-            },
-            "weights": [float(w) for w in self.weights],
-            "architecture": copy.deepcopy(ARCHITECTURE),
-            "thresholds": {"pickup": self.threshold, "release": self.threshold},
-            "motor_states": {
-                "speeds_left": list(self.speeds_left),
-                "speeds_right": list(self.speeds_right),
-                "unit": "Khepera speed units (D command)",
-                "rule": "state index = min(floor(y * n), n - 1), n = number of states",
-            },
-            "provenance": copy.deepcopy(dict(self.provenance)),
-        }
+            }
+        else:
+            out["genes"] = [float(g) for g in self.genes]
+            out["decoding"] = {"mapping": REAL_MAPPING}
+        out.update(
+            {
+                "weights": [float(w) for w in self.weights],
+                "thresholds": {"pickup": self.threshold, "release": self.threshold},
+                "motor_states": {
+                    "speeds_left": list(self.speeds_left),
+                    "speeds_right": list(self.speeds_right),
+                    "unit": "Khepera speed units (D command)",
+                    "rule": "state index = min(floor(y * n), n - 1), n = number of states",
+                },
+                "provenance": copy.deepcopy(dict(self.provenance)),
+            }
+        )
+        return out
 
     def to_json(self) -> str:
         """:meth:`to_dict` as text (two-space indent, trailing newline)."""
@@ -278,7 +343,7 @@ def _speeds(values: Sequence[float], name: str) -> tuple[float, ...]:
 
 
 def load_genome(path: PathLike) -> Genome:
-    """Read and validate a genome.json (format, version, shape, mapping, consistency).
+    """Read and validate a genome.json (format, version, architecture, encoding, shape, consistency).
 
     Raises:
         GenomeError: one line naming the file and the fault.
@@ -306,6 +371,10 @@ def _need(data: Mapping[str, Any], key: str, kind: type, where: str) -> Any:
     return value
 
 
+def _number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
 def _from_dict(data: Any, where: str) -> Genome:
     if not isinstance(data, Mapping):
         raise GenomeError(f"{where}: a genome file holds a JSON object, found {type(data).__name__}")
@@ -319,45 +388,28 @@ def _from_dict(data: Any, where: str) -> Genome:
     version = data.get("format_version")
     if isinstance(version, bool) or not isinstance(version, int):
         raise GenomeError(f"{where}: format_version must be an integer, got {_plain(version)}")
-    if version != FORMAT_VERSION:
-        raise GenomeError(f"{where}: format_version {version} is not the version this toolkit reads ({FORMAT_VERSION})")
-    genes_raw = _need(data, "genes", list, where)
-    if len(genes_raw) != N_PARAMETERS or not all(isinstance(g, int) and not isinstance(g, bool) for g in genes_raw):
+    if version not in READS_VERSIONS:
         raise GenomeError(
-            f"{where}: 'genes' must be a list of {N_PARAMETERS} integers 0..{GENE_MAX} (found {len(genes_raw)} values)"
+            f"{where}: format_version {version} is not a version this toolkit reads "
+            f"({', '.join(str(v) for v in READS_VERSIONS)})"
         )
-    try:
-        genes = _check_genes(np.array(genes_raw, dtype=np.int64))
-    except GenomeError as exc:
-        raise GenomeError(f"{where}: {exc}") from None
-    if "bits" in data and (not isinstance(data["bits"], str) or data["bits"] != genes_to_bits(genes)):
-        raise GenomeError(f"{where}: 'bits' does not match 'genes'")
-    enc = _need(data, "encoding", dict, where)
-    if enc.get("bits_per_parameter") != BITS_PER_PARAMETER or enc.get("n_parameters") != N_PARAMETERS:
-        raise GenomeError(
-            f"{where}: encoding must be {BITS_PER_PARAMETER} bits x {N_PARAMETERS} parameters, got "
-            f"{_plain(enc.get('bits_per_parameter'))} x {_plain(enc.get('n_parameters'))}"
-        )
-    if enc.get("mapping") != MAPPING:
-        raise GenomeError(f"{where}: encoding mapping {enc.get('mapping')!r} is not {MAPPING!r}")
-    try:
-        r = _check_range(enc.get("weight_range"), "encoding.weight_range")
-    except GenomeError as exc:
-        raise GenomeError(f"{where}: {exc}") from None
+    if version == 1:
+        arch, encoding, r, genes = _paper(), "8bit", *_v1_genes(data, where)
+    else:
+        arch, encoding, r, genes = _v2_genes(data, where)
+    n = arch.n_parameters
     weights = _need(data, "weights", list, where)
-    if len(weights) != N_PARAMETERS or not all(
-        isinstance(w, (int, float)) and not isinstance(w, bool) for w in weights
-    ):
-        raise GenomeError(f"{where}: 'weights' must be {N_PARAMETERS} numbers, got {len(weights)} values")
-    expected = decode_genes(genes, r)
+    if len(weights) != n or not all(_number(w) for w in weights):
+        raise GenomeError(f"{where}: 'weights' must be {n} numbers, got {len(weights)} values")
+    expected = decode_genes(genes, r) if encoding == "8bit" else genes
     if not np.allclose(np.array(weights, dtype=float), expected, rtol=0.0, atol=1e-9):
         k = int(np.argmax(np.abs(np.array(weights, dtype=float) - expected)))
+        shown = int(genes[k]) if encoding == "8bit" else _plain(float(genes[k]))
         raise GenomeError(
-            f"{where}: weights[{k}] = {_plain(weights[k])} is not the decoded gene {int(genes[k])} "
+            f"{where}: weights[{k}] = {_plain(weights[k])} is not the decoded gene {shown} "
             f"({_plain(expected[k])}); the weights must be the decoded genes (change the genes, not "
             "the weights)"
         )
-    _check_architecture(_need(data, "architecture", dict, where), where)
     thr = _need(data, "thresholds", dict, where)
     if set(thr) != {"pickup", "release"} or thr["pickup"] != thr["release"]:
         raise GenomeError(
@@ -376,9 +428,95 @@ def _from_dict(data: Any, where: str) -> Genome:
             speeds_left=motor.get("speeds_left", ()),
             speeds_right=motor.get("speeds_right", ()),
             provenance=prov,
+            architecture=arch,
+            encoding=encoding,
         )
     except GenomeError as exc:
         raise GenomeError(f"{where}: {exc}") from None
+
+
+def _int_genes(data: Mapping[str, Any], n: int, where: str) -> np.ndarray:
+    genes_raw = _need(data, "genes", list, where)
+    if len(genes_raw) != n or not all(isinstance(g, int) and not isinstance(g, bool) for g in genes_raw):
+        raise GenomeError(
+            f"{where}: 'genes' must be a list of {n} integers 0..{GENE_MAX} (found {len(genes_raw)} values)"
+        )
+    try:
+        genes = _check_genes(np.array(genes_raw, dtype=np.int64))
+    except GenomeError as exc:
+        raise GenomeError(f"{where}: {exc}") from None
+    if "bits" in data and (not isinstance(data["bits"], str) or data["bits"] != genes_to_bits(genes)):
+        raise GenomeError(f"{where}: 'bits' does not match 'genes'")
+    return genes
+
+
+def _v1_genes(data: Mapping[str, Any], where: str) -> tuple[float, np.ndarray]:
+    """A version-1 file: the paper's perceptron, 8-bit genes, the v1 keys checked as they always were."""
+    genes = _int_genes(data, N_PARAMETERS, where)
+    enc = _need(data, "encoding", dict, where)
+    if enc.get("bits_per_parameter") != BITS_PER_PARAMETER or enc.get("n_parameters") != N_PARAMETERS:
+        raise GenomeError(
+            f"{where}: encoding must be {BITS_PER_PARAMETER} bits x {N_PARAMETERS} parameters, got "
+            f"{_plain(enc.get('bits_per_parameter'))} x {_plain(enc.get('n_parameters'))}"
+        )
+    if enc.get("mapping") != MAPPING:
+        raise GenomeError(f"{where}: encoding mapping {enc.get('mapping')!r} is not {MAPPING!r}")
+    try:
+        r = _check_range(enc.get("weight_range"), "encoding.weight_range")
+    except GenomeError as exc:
+        raise GenomeError(f"{where}: {exc}") from None
+    _check_architecture(_need(data, "architecture", dict, where), where)
+    return r, genes
+
+
+_V2_ARCH_KEYS = ("kind", "inputs", "outputs", "hidden", "recurrent", "activation", "n_parameters", "parameter_layout")
+
+
+def _v2_genes(data: Mapping[str, Any], where: str) -> tuple[Any, str, float, np.ndarray]:
+    from simulator.network import Architecture
+
+    raw = _need(data, "architecture", dict, where)
+    for key in raw:
+        if key not in _V2_ARCH_KEYS:
+            raise GenomeError(
+                f"{where}: architecture.{key} is not a key of a version-2 genome's architecture "
+                f"(known: {', '.join(_V2_ARCH_KEYS)})"
+            )
+    try:
+        arch = Architecture.from_dict(raw, where=f"{where}: architecture")
+    except ValueError as exc:
+        raise GenomeError(" ".join(str(exc).split())) from None
+    n = arch.n_parameters
+    if "n_parameters" in data and data["n_parameters"] != n:
+        raise GenomeError(f"{where}: n_parameters is {_plain(data['n_parameters'])}; the {arch.describe()} has {n}")
+    encoding = data.get("encoding")
+    if encoding not in ENCODINGS:
+        raise GenomeError(f"{where}: encoding must be one of {', '.join(ENCODINGS)}, got {_plain(encoding)}")
+    dec = _need(data, "decoding", dict, where)
+    if encoding == "real":
+        if dec.get("mapping") != REAL_MAPPING:
+            raise GenomeError(f"{where}: decoding.mapping {dec.get('mapping')!r} is not {REAL_MAPPING!r}")
+        genes_raw = _need(data, "genes", list, where)
+        if len(genes_raw) != n or not all(_number(g) for g in genes_raw):
+            raise GenomeError(f"{where}: 'genes' must be a list of {n} numbers (found {len(genes_raw)} values)")
+        try:
+            genes = _check_real(genes_raw)
+        except GenomeError as exc:
+            raise GenomeError(f"{where}: {exc}") from None
+        return arch, encoding, 5.0, genes
+    genes = _int_genes(data, n, where)
+    if dec.get("bits_per_parameter") != BITS_PER_PARAMETER:
+        raise GenomeError(
+            f"{where}: decoding must be {BITS_PER_PARAMETER} bits per parameter, got "
+            f"{_plain(dec.get('bits_per_parameter'))}"
+        )
+    if dec.get("mapping") != MAPPING:
+        raise GenomeError(f"{where}: decoding.mapping {dec.get('mapping')!r} is not {MAPPING!r}")
+    try:
+        r = _check_range(dec.get("weight_range"), "decoding.weight_range")
+    except GenomeError as exc:
+        raise GenomeError(f"{where}: {exc}") from None
+    return arch, encoding, r, genes
 
 
 def _check_architecture(arch: Mapping[str, Any], where: str) -> None:

@@ -2,12 +2,14 @@
 
 Layout of a run folder (docs/evolution.md, "Run folder")::
 
-    RUN_DIR/run.json                  the manifest: seed, replicates, GA and fitness settings, tables
-                                      (folder and sha256 of each file), world (data and sha256), date, command
+    RUN_DIR/run.json                  the manifest: seed, replicates, GA and fitness settings, controller,
+                                      optimizer, tables (folder and sha256 of each file), world (data and
+                                      sha256), the resolved experiment, date, command
+    RUN_DIR/experiment.toml           the resolved experiment (khepera evolve --experiment runs it again)
     RUN_DIR/rep00/stats.csv           one row per generation (columns :data:`STATS_COLUMNS`)
     RUN_DIR/rep00/genomes/gen0000.json  the best individual of each generation (genome.json format)
     RUN_DIR/rep00/best.json           the best individual of the latest generation (the last one, once done)
-    RUN_DIR/rep00/checkpoint.json     the population of the next generation and the generator state
+    RUN_DIR/rep00/checkpoint.json     the optimizer's state for the next generation and the generator state
 
 Per generation of a replicate, the files are written in this order: the genome, best.json, the stats
 row, then the checkpoint (atomically: temporary file + rename). A run killed at any point resumes from
@@ -17,6 +19,7 @@ ends up byte-identical to an uninterrupted run's (a test checks it).
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import hashlib
 import json
@@ -28,12 +31,13 @@ from typing import TYPE_CHECKING, Any, Callable, Mapping, Optional, Union
 
 import numpy as np
 
-from evolve import ga
-from evolve.config import FitnessWeights, GAConfig
-from evolve.errors import CheckpointError, EvolveError
+from evolve import ga, optimizers
+from evolve.architecture import ControllerSpec
+from evolve.config import FITNESS_KINDS, CMAConfig, FitnessWeights, GAConfig, OpenAIESConfig
+from evolve.errors import CheckpointError, ConfigError, EvolveError
 from evolve.evaluator import Evaluator
 from evolve.fitness import COMPONENTS, PENALTIES, Fitness, score
-from evolve.genome import N_PARAMETERS, Genome, decode_genes, load_genome
+from evolve.genome import Genome, load_genome
 from evolve.sources import TableSource, WorldSource, reload_tables, world_from_record
 from khepera_common.files import atomic_write_json, atomic_write_text, ensure_dir, read_csv_records, read_json
 
@@ -55,7 +59,8 @@ __all__ = [
 ]
 
 RUN_FORMAT = "khepera-hil run"
-RUN_VERSION = 1
+RUN_VERSION = 2
+RUN_READS = (1, 2)  # version 1: before experiments (the paper's perceptron, the GA, the paper's fitness)
 CHECKPOINT_FORMAT = "khepera-hil checkpoint"
 CHECKPOINT_VERSION = 1
 PathLike = Union[str, Path]
@@ -117,7 +122,15 @@ def _stats_text(rows: list[list[Any]], *, header: bool) -> str:
 
 @dataclass(frozen=True)
 class RunSpec:
-    """What a run is: everything that determines its results, plus when and how it was started."""
+    """What a run is: everything that determines its results, plus when and how it was started.
+
+    ``ga`` holds what every optimizer uses (generations, epochs, steps, seed mode, re-evaluation) and the GA's
+    own settings; ``optimizer`` is None for the GA, else a :class:`~evolve.config.CMAConfig` or
+    :class:`~evolve.config.OpenAIESConfig`. ``controller`` (default: the paper's perceptron, 8-bit genes)
+    is the network and its encoding; ``fitness_kind`` ``"paper"`` (``fitness``'s weights) or
+    ``"obstacle_avoidance"``. ``experiment`` is the resolved experiment (:mod:`evolve.experiment`), recorded
+    in run.json and experiment.toml, not part of the fingerprint (everything in it that matters is above).
+    """
 
     seed: int
     replicates: int
@@ -128,6 +141,10 @@ class RunSpec:
     date: str = ""
     command: str = ""
     name: str = ""
+    controller: Optional[ControllerSpec] = None
+    optimizer: Union[CMAConfig, OpenAIESConfig, None] = None
+    fitness_kind: str = "paper"
+    experiment: Optional[Mapping[str, Any]] = None
 
     def __post_init__(self) -> None:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
@@ -136,17 +153,77 @@ class RunSpec:
             raise EvolveError(f"replicates must be an integer 1..100, got {self.replicates!r}")
         if not isinstance(self.ga, GAConfig) or not isinstance(self.fitness, FitnessWeights):
             raise EvolveError("RunSpec needs a GAConfig and FitnessWeights")
+        if self.controller is None:
+            object.__setattr__(self, "controller", ControllerSpec())
+        if not isinstance(self.controller, ControllerSpec):
+            raise EvolveError(f"controller must be a ControllerSpec, got {type(self.controller).__name__}")
+        kind = optimizers.optimizer_kind(self.optimizer)
+        need = "8bit" if kind == "ga" else "real"
+        if self.controller.encoding != need:
+            raise ConfigError(
+                f"optimizer {kind} evolves {need} genes; controller.encoding is {self.controller.encoding!r}"
+            )
+        if self.fitness_kind not in FITNESS_KINDS:
+            raise ConfigError(f"fitness kind must be one of {', '.join(FITNESS_KINDS)}, got {self.fitness_kind!r}")
+        if self.ga.reevaluate > self.population:
+            raise ConfigError(
+                f"reevaluate must be at most the population ({self.population}), got {self.ga.reevaluate}"
+            )
+
+    @property
+    def optimizer_kind(self) -> str:
+        """``"ga"``, ``"cma"`` or ``"openai-es"``."""
+        return optimizers.optimizer_kind(self.optimizer)
+
+    @property
+    def population(self) -> int:
+        """Individuals per generation (the GA's parents x offspring, or the optimizer's)."""
+        return self.ga.population if self.optimizer is None else self.optimizer.population
+
+    @property
+    def n_parameters(self) -> int:
+        return self.controller.n_parameters  # type: ignore[union-attr]
+
+    @property
+    def architecture(self) -> Any:
+        """The network the simulator runs (:class:`simulator.network.Architecture`)."""
+        return self.controller.architecture  # type: ignore[union-attr]
+
+    @property
+    def label(self) -> str:
+        """``optimizer, network`` for reports, e.g. ``ga, perceptron 5-4``."""
+        return f"{self.optimizer_kind}, {self.controller.label}"  # type: ignore[union-attr]
+
+    def stream_ids(self) -> np.ndarray:
+        """The simulator stream id of each individual: all 0 (``shared``) or 0..n-1 (``individual``)."""
+        if self.ga.seed_mode == "shared":
+            return np.zeros(self.population, dtype=np.int64)
+        return np.arange(self.population, dtype=np.int64)
+
+    def optimizer_dict(self) -> dict[str, Any]:
+        """``{"kind": ..., settings}`` (run.json, genome provenance)."""
+        return {"kind": self.optimizer_kind, **({} if self.optimizer is None else self.optimizer.to_dict())}
 
     @property
     def fingerprint(self) -> str:
-        """SHA-256 of what determines the results (seed, settings, tables, world), not date or command."""
-        data = {
+        """SHA-256 of what determines the results (seed, settings, tables, world), not date or command.
+
+        A run of the paper's perceptron, GA and fitness without re-evaluation has the fingerprint it had before
+        controllers, optimizers and fitness kinds were added (so such runs resume); the others add them.
+        """
+        data: dict[str, Any] = {
             "seed": self.seed,
-            "ga": self.ga.to_dict(),
+            "ga": self.ga.fingerprint_dict(),
             "fitness": self.fitness.to_dict(),
             "tables": self.tables.sha256,
             "world": self.world.json,
         }
+        if not self.controller.is_paper:  # type: ignore[union-attr]
+            data["controller"] = self.controller.to_dict()  # type: ignore[union-attr]
+        if self.optimizer is not None:
+            data["optimizer"] = self.optimizer_dict()
+        if self.fitness_kind != "paper":
+            data["fitness_kind"] = self.fitness_kind
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
     def manifest(self) -> dict[str, Any]:
@@ -162,8 +239,12 @@ class RunSpec:
             "replicate_seeds": "replicate r uses numpy PCG64(SeedSequence(seed).spawn(r + 1)[r])",
             "ga": self.ga.to_dict(),
             "fitness": self.fitness.to_dict(),
+            "fitness_kind": self.fitness_kind,
+            "controller": self.controller.to_dict(),  # type: ignore[union-attr]
+            "optimizer": self.optimizer_dict(),
             "tables": self.tables.to_dict(),
             "world": self.world.to_dict(),
+            "experiment": copy.deepcopy(dict(self.experiment)) if self.experiment is not None else None,
             "date": self.date,
             "command": self.command,
             "toolkit": f"khepera-hil {__version__}",
@@ -198,7 +279,8 @@ class GenerationReport:
 class _Replicate:
     index: int
     folder: Path
-    population: ga.Population = field(repr=False)
+    search: optimizers.Search = field(repr=False)
+    genes: Optional[np.ndarray] = field(default=None, repr=False)  # the generation being evaluated
 
     @property
     def stats(self) -> Path:
@@ -236,6 +318,10 @@ class Run:
         if not spec.name:
             spec = dataclasses.replace(spec, name=directory.name)
         atomic_write_json(directory / "run.json", spec.manifest(), error=EvolveError)
+        if spec.experiment is not None:
+            from evolve.experiment import experiment_toml
+
+            atomic_write_text(directory / "experiment.toml", experiment_toml(spec.experiment), error=EvolveError)
         return cls(directory, spec)
 
     @classmethod
@@ -249,13 +335,25 @@ class Run:
         where = str(path)
         if not isinstance(data, dict) or data.get("format") != RUN_FORMAT:
             raise CheckpointError(f"{where}: not a khepera-hil run manifest")
-        if data.get("format_version") != RUN_VERSION:
-            raise CheckpointError(f"{where}: format_version {data.get('format_version')!r} is not {RUN_VERSION}")
+        version = data.get("format_version")
+        if version not in RUN_READS:
+            raise CheckpointError(
+                f"{where}: format_version {version!r} is not one this toolkit reads ({', '.join(map(str, RUN_READS))})"
+            )
         try:
             cfg = GAConfig.from_dict(data.get("ga"), where=f"{where} ga")
             fw = FitnessWeights.from_dict(data.get("fitness"), where=f"{where} fitness")
+            controller = (
+                ControllerSpec.from_dict(data["controller"], where=f"{where} controller")
+                if version >= 2
+                else ControllerSpec()
+            )
+            optimizer = _optimizer_from_record(data.get("optimizer") if version >= 2 else None, where)
         except EvolveError as exc:
             raise CheckpointError(str(exc)) from None
+        experiment = data.get("experiment") if version >= 2 else None
+        if experiment is not None and not isinstance(experiment, dict):
+            raise CheckpointError(f"{where}: 'experiment' must be an object")
         source = reload_tables(data.get("tables"), tables, where)
         world = world_from_record(data.get("world"), where)
         try:
@@ -269,6 +367,10 @@ class Run:
                 date=str(data.get("date", "")),
                 command=str(data.get("command", "")),
                 name=str(data.get("name", "")),
+                controller=controller,
+                optimizer=optimizer,
+                fitness_kind=str(data.get("fitness_kind", "paper")) if version >= 2 else "paper",
+                experiment=experiment,
             )
         except EvolveError as exc:
             raise CheckpointError(f"{where}: {exc}") from None
@@ -281,11 +383,11 @@ class Run:
     def replicate_dir(self, r: int) -> Path:
         return self.directory / replicate_name(r)
 
-    def _load_checkpoint(self, r: int) -> ga.Population:
+    def _load_checkpoint(self, r: int) -> optimizers.Search:
         path = self.replicate_dir(r) / "checkpoint.json"
-        cfg = self.spec.ga
+        spec, cfg = self.spec, self.spec.ga
         if not path.exists():
-            return ga.Population.start(cfg, self.spec.seed, r)
+            return optimizers.start(cfg, spec.optimizer, spec.seed, r, spec.n_parameters)
         data = read_json(path, "checkpoint", error=CheckpointError)
         where = str(path)
         if (
@@ -294,40 +396,36 @@ class Run:
             or data.get("format_version") != CHECKPOINT_VERSION
         ):
             raise CheckpointError(f"{where}: corrupt checkpoint (not a {CHECKPOINT_FORMAT} v{CHECKPOINT_VERSION})")
-        if data.get("replicate") != r or data.get("fingerprint") != self.spec.fingerprint:
+        if data.get("replicate") != r or data.get("fingerprint") != spec.fingerprint:
             raise CheckpointError(f"{where}: checkpoint of another run or replicate")
+        if data.get("optimizer", "ga") != spec.optimizer_kind:
+            raise CheckpointError(f"{where}: checkpoint of another optimizer ({data.get('optimizer')!r})")
         g = data.get("generation")
         if isinstance(g, bool) or not isinstance(g, int) or not 0 <= g <= cfg.generations:
             raise CheckpointError(f"{where}: corrupt checkpoint (generation {g!r} not in 0..{cfg.generations})")
-        genes = data.get("genes")
-        try:
-            arr = np.array(genes)
-        except (TypeError, ValueError):
-            arr = np.zeros(0)
-        if arr.dtype.kind not in "iu" and arr.size:
-            raise CheckpointError(f"{where}: corrupt checkpoint (genes are not integers)")
-        if arr.shape != (cfg.population, N_PARAMETERS) or arr.min() < 0 or arr.max() > 255:
-            raise CheckpointError(
-                f"{where}: corrupt checkpoint (genes must be {cfg.population} x {N_PARAMETERS} "
-                f"integers 0..255, got shape {arr.shape})"
-            )
-        rng = ga.generator_from_state(data.get("rng"), where)
-        return ga.Population(generation=g, genes=arr.astype(np.uint8), rng=rng)
+        return optimizers.restore(data, g, cfg, spec.optimizer, spec.seed, r, spec.n_parameters, where)
 
     def _write_checkpoint(self, rep: _Replicate) -> None:
-        pop = rep.population
-        head = {
+        search = rep.search
+        head: dict[str, Any] = {
             "format": CHECKPOINT_FORMAT,
             "format_version": CHECKPOINT_VERSION,
             "replicate": rep.index,
             "fingerprint": self.spec.fingerprint,
-            "generation": pop.generation,
-            "finished": pop.generation >= self.spec.ga.generations,
-            "rng": ga.generator_state(pop.rng),
+            "generation": search.generation,
+            "finished": search.generation >= self.spec.ga.generations,
         }
-        text = json.dumps(head, indent=2)[:-2]  # without the closing "\n}"; the genes follow, one row a line
-        rows = ",\n".join("    " + json.dumps(row) for row in pop.genes.astype(int).tolist())
-        atomic_write_text(rep.checkpoint, f'{text},\n  "genes": [\n{rows}\n  ]\n}}\n', error=EvolveError)
+        state = search.checkpoint()
+        if isinstance(search, optimizers.GASearch):  # the layout of the first runs: the genes one row a line
+            head["rng"] = state["rng"]
+            text = json.dumps(head, indent=2)[:-2]  # without the closing "\n}"; the genes follow
+            rows = ",\n".join("    " + json.dumps(row) for row in state["genes"])
+            atomic_write_text(rep.checkpoint, f'{text},\n  "genes": [\n{rows}\n  ]\n}}\n', error=EvolveError)
+            return
+        head["optimizer"] = self.spec.optimizer_kind
+        text = json.dumps(head, indent=2)[:-2]
+        body = ",\n".join(f"  {json.dumps(k)}: {json.dumps(v)}" for k, v in state.items())
+        atomic_write_text(rep.checkpoint, f"{text},\n{body}\n}}\n", error=EvolveError)
 
     def _planned_stats(self, rep: _Replicate) -> Optional[str]:
         """The stats.csv a (re)start needs: the header and the rows already checkpointed; None = keep as is.
@@ -335,7 +433,7 @@ class Run:
         Only reads (so that every replicate is checked before any file is touched).
         """
         header = _stats_text([], header=True)
-        g = rep.population.generation
+        g = rep.search.generation
         if not rep.stats.exists():
             if g > 0:
                 raise CheckpointError(f"{rep.stats}: missing, but the checkpoint is at generation {g}")
@@ -371,8 +469,8 @@ class Run:
         All checkpoints are validated before anything is written, so a corrupt one loses nothing.
         """
         spec, cfg = self.spec, self.spec.ga
-        pops = [self._load_checkpoint(r) for r in range(spec.replicates)]
-        reps = [_Replicate(r, self.replicate_dir(r), pops[r]) for r in range(spec.replicates)]
+        searches = [self._load_checkpoint(r) for r in range(spec.replicates)]
+        reps = [_Replicate(r, self.replicate_dir(r), searches[r]) for r in range(spec.replicates)]
         plans = [self._planned_stats(rep) for rep in reps]  # everything checked before anything is written
         for rep, plan in zip(reps, plans, strict=False):
             ensure_dir(rep.genomes, error=EvolveError)
@@ -381,29 +479,48 @@ class Run:
                     stale.unlink(missing_ok=True)
             if plan is not None:
                 atomic_write_text(rep.stats, plan, error=EvolveError)
-        ids = ga.stream_ids(cfg)
+        ids = spec.stream_ids()
         total = cfg.generations * spec.replicates
-        done = sum(rep.population.generation for rep in reps)
+        done = sum(rep.search.generation for rep in reps)
         start_done = done
         t0 = time.monotonic()
-        pending: dict[Any, tuple[_Replicate, int]] = {}
+        # future -> (replicate, evaluation seed, None) for a generation's evaluation, or
+        #           (replicate, evaluation seed, (result, fitness, candidates, reevaluation seed)) for a re-evaluation
+        pending: dict[Any, tuple[_Replicate, int, Any]] = {}
 
         def launch(rep: _Replicate) -> None:
-            seed = ga.evaluation_seed(rep.population.rng)
-            weights = decode_genes(rep.population.genes, cfg.weight_range)
-            pending[evaluator.submit(weights, seed, ids)] = (rep, seed)
+            seed = ga.evaluation_seed(rep.search.rng)
+            rep.genes = rep.search.ask()
+            pending[evaluator.submit(rep.search.weights(rep.genes), seed, ids)] = (rep, seed, None)
+
+        def reevaluate(rep: _Replicate, seed: int, result: Any, fit: Fitness) -> None:
+            candidates = ga.ranking(fit.total)[: cfg.reevaluate]
+            re_seed = ga.reevaluation_seed(spec.seed, rep.index, rep.search.generation)
+            weights = rep.search.weights(rep.genes[candidates])  # type: ignore[index]
+            fut = evaluator.submit(
+                weights, re_seed, np.zeros(len(candidates), dtype=np.int64), epochs=cfg.epochs * cfg.reevaluate_lives
+            )
+            pending[fut] = (rep, seed, (result, fit, candidates, re_seed))
 
         try:
             for rep in reps:
-                if rep.population.generation < cfg.generations:
+                if rep.search.generation < cfg.generations:
                     launch(rep)
             while pending:
                 finished = evaluator.wait_first(list(pending))
                 for fut in sorted(finished, key=lambda f: pending[f][0].index):
-                    rep, seed = pending.pop(fut)
-                    result = fut.result()
-                    fit = score(result, spec.fitness)
-                    report_data = self._advance(rep, seed, result, fit)
+                    rep, seed, context = pending.pop(fut)
+                    if context is None:
+                        result = fut.result()
+                        fit = self._score(result)
+                        if cfg.reevaluate > 0:
+                            reevaluate(rep, seed, result, fit)
+                            continue
+                        report_data = self._advance(rep, seed, result, fit)
+                    else:
+                        result, fit, candidates, re_seed = context
+                        again = self._score(fut.result())
+                        report_data = self._advance(rep, seed, result, fit, (candidates, re_seed, again))
                     done += 1
                     if progress is not None:
                         progress(
@@ -414,31 +531,65 @@ class Run:
                                 total_generations=total,
                             )
                         )
-                    if rep.population.generation < cfg.generations:
+                    if rep.search.generation < cfg.generations:
                         launch(rep)
         finally:
             for fut in pending:
                 fut.cancel()
         return [load_genome(rep.folder / "best.json") for rep in reps]
 
-    def _advance(self, rep: _Replicate, seed: int, result: Any, fit: Fitness) -> dict[str, Any]:
+    def _score(self, result: Any) -> Fitness:
+        """The fitness of an evaluation by the run's fitness kind."""
+        if self.spec.fitness_kind == "obstacle_avoidance":
+            from evolve.fitness import obstacle_avoidance
+
+            return obstacle_avoidance(result)
+        return score(result, self.spec.fitness)
+
+    def _advance(
+        self, rep: _Replicate, seed: int, result: Any, fit: Fitness, again: Optional[tuple[Any, int, Fitness]] = None
+    ) -> dict[str, Any]:
+        """Write generation g's files and move the search on. ``again``: (candidates, seed, fitness) of the
+        re-evaluation of the best, when on: the candidate best on those lives is the one kept."""
         cfg = self.spec.ga
-        pop = rep.population
-        g = pop.generation
+        search = rep.search
+        genes = rep.genes
+        assert genes is not None
+        g = search.generation
         order = ga.ranking(fit.total)
         b = int(order[0])
         totals = result.totals()
         events = {e: int(totals[e][b]) for e in _EVENTS}
         contrib = {p: float(fit.contributions[p][b]) for p in _PARTS}
+        kept, extra = b, None
+        if again is not None:
+            candidates, re_seed, re_fit = again
+            k = int(ga.ranking(re_fit.total)[0])
+            kept = int(candidates[k])
+            extra = {
+                "reevaluation": {
+                    "about": "beyond the paper: the best of this generation's best candidates on fresh lives "
+                    "(docs/evolution.md, 'Re-evaluation of the best')",
+                    "candidates": [int(c) for c in candidates],
+                    "lives": cfg.reevaluate_lives,
+                    "epochs": cfg.epochs * cfg.reevaluate_lives,
+                    "seed": re_seed,
+                    "fitness": [float(v) for v in re_fit.total],
+                    "kept": kept,
+                    "kept_fitness": float(re_fit.total[k]),
+                }
+            }
+        kept_totals = {e: int(totals[e][kept]) for e in _EVENTS}
         genome = self._genome(
-            pop.genes[b],
+            genes[kept],
             rep.index,
             g,
             seed,
-            float(fit.total[b]),
-            contrib,
-            {m: float(v[b]) for m, v in fit.measures.items()},
-            events,
+            float(fit.total[kept]),
+            {p: float(fit.contributions[p][kept]) for p in _PARTS},
+            {m: float(v[kept]) for m, v in fit.measures.items()},
+            kept_totals,
+            extra,
         )
         genome.save(rep.genomes / f"gen{g:04d}.json")
         genome.save(rep.folder / "best.json")
@@ -448,8 +599,8 @@ class Run:
         row += [fit.contributions[p].mean() for p in _PARTS]
         row += [events[e] for e in _EVENTS]
         self._append(rep.stats, _stats_text([row], header=False))
-        pop.genes = ga.reproduce(pop.genes, fit.total, pop.rng, cfg)
-        pop.generation = g + 1
+        search.tell(fit.total)
+        rep.genes = None
         self._write_checkpoint(rep)
         return {
             "replicate": rep.index,
@@ -485,6 +636,7 @@ class Run:
         contrib: Mapping[str, float],
         measures: Mapping[str, float],
         events: Mapping[str, int],
+        extra: Optional[Mapping[str, Any]] = None,
     ) -> Genome:
         spec = self.spec
         motor = spec.tables.tables.motor
@@ -501,7 +653,9 @@ class Run:
             "measures": dict(measures),
             "events": dict(events),
             "fitness_weights": spec.fitness.to_dict(),
+            "fitness_kind": spec.fitness_kind,
             "ga": spec.ga.to_dict(),
+            "optimizer": spec.optimizer_dict(),
             "tables": {
                 "description": spec.tables.description,
                 "kind": spec.tables.kind,
@@ -511,15 +665,32 @@ class Run:
             "world": {"name": spec.world.world.name, "file": spec.world.file, "sha256": spec.world.sha256},
             "date": spec.date,
             "command": spec.command,
+            **(dict(extra) if extra else {}),
         }
         return Genome(
             genes=genes,
+            architecture=spec.architecture,
+            encoding=spec.controller.encoding,  # type: ignore[union-attr]
             weight_range=spec.ga.weight_range,
             threshold=spec.world.world.controller.threshold,
             speeds_left=tuple(float(v) for v in motor.speeds_left),
             speeds_right=tuple(float(v) for v in motor.speeds_right),
             provenance=provenance,
         )
+
+
+def _optimizer_from_record(record: Any, where: str) -> Union[CMAConfig, OpenAIESConfig, None]:
+    """The optimizer of run.json's ``{"kind": ..., settings}`` (None: the GA)."""
+    if record is None:
+        return None
+    if not isinstance(record, Mapping) or record.get("kind") not in ("ga", "cma", "openai-es"):
+        raise CheckpointError(f"{where}: 'optimizer' must be an object with kind ga, cma or openai-es")
+    settings = {k: v for k, v in record.items() if k != "kind"}
+    if record["kind"] == "ga":
+        return None
+    if record["kind"] == "cma":
+        return CMAConfig.from_dict(settings, where=f"{where} optimizer")
+    return OpenAIESConfig.from_dict(settings, where=f"{where} optimizer")
 
 
 def load_stats(path: PathLike) -> "pd.DataFrame":

@@ -23,19 +23,6 @@ from khepera_cli.common import cli_errors, console, err_console, fail, say_table
 
 __all__ = ["evolve_command", "report_command"]
 
-_GA_OPTIONS = (
-    "generations",
-    "parents",
-    "offspring",
-    "epochs",
-    "steps",
-    "mutation_rate",
-    "elitism",
-    "weight_range",
-    "seed_mode",
-)
-_FIT_OPTIONS = ("near", "front", "pickup", "holding", "release", "failed_pickup", "release_inside", "wall_grasp")
-
 
 def _default_out(seed: int) -> Path:
     stamp = _dt.datetime.now().strftime("%Y-%m-%dT%H%M")
@@ -105,6 +92,16 @@ class _Display:
 
 
 def evolve_command(
+    experiment: Annotated[
+        Optional[Path],
+        typer.Option(
+            "--experiment",
+            "-e",
+            help="An experiment file (TOML, docs/evolution.md) or a packaged experiment by name; default: the "
+            "paper's (evolve/experiments/paper.toml). The options below override its fields.",
+            show_default=False,
+        ),
+    ] = None,
     out: Annotated[
         Optional[Path], typer.Option("--out", "-o", help="Run folder (default: a new runs/DATE-seedS).")
     ] = None,
@@ -187,88 +184,102 @@ def evolve_command(
     fit_wall_grasp: Annotated[
         Optional[float], typer.Option("--fit-wall-grasp", help="Penalty per wall grasp (default: 0).")
     ] = None,
+    reevaluate: Annotated[
+        Optional[int],
+        typer.Option(
+            "--reevaluate",
+            help="Beyond the paper: re-evaluate the best K of each generation on fresh lives and keep the best of "
+            "them as best.json (default: 0, off).",
+        ),
+    ] = None,
+    reevaluate_lives: Annotated[
+        Optional[int], typer.Option("--reevaluate-lives", help="Lives of the re-evaluation (default: 4).")
+    ] = None,
     workers: Annotated[
         Optional[int], typer.Option("--workers", "-w", help="Local worker processes (default: min(cores, replicates)).")
     ] = None,
-    executor: Annotated[str, typer.Option("--executor", help="local or dask.")] = "local",
+    executor: Annotated[Optional[str], typer.Option("--executor", help="local or dask (default: local).")] = None,
     scheduler: Annotated[
         Optional[str], typer.Option("--scheduler", help="Dask scheduler address, tcp://HOST:PORT.")
     ] = None,
     resume: Annotated[bool, typer.Option("--resume", help="Continue the run in --out from its checkpoints.")] = False,
 ) -> None:
-    """Evolve the paper's controller in the simulator: replicates x generations, checkpointed every generation."""
-    from evolve import FitnessWeights, GAConfig, Run, RunSpec, make_evaluator, resolve_tables, resolve_world
+    """Evolve a controller in the simulator (the paper's experiment, or --experiment FILE): replicates x
+    generations, checkpointed every generation."""
+    from evolve import Run, make_evaluator
     from evolve.evaluator import check_executor, cores
+    from evolve.experiment import load_experiment, paper_experiment_path
 
-    ga_given = {
-        k: v
-        for k, v in zip(
-            _GA_OPTIONS,
-            (generations, parents, offspring, epochs, steps, mutation_rate, elitism, weight_range, seed_mode),
-            strict=False,
-        )
-        if v is not None
-    }
-    fit_given = {
-        k: v
-        for k, v in zip(
-            _FIT_OPTIONS,
-            (
-                fit_near,
-                fit_front,
-                fit_pickup,
-                fit_holding,
-                fit_release,
-                fit_failed_pickup,
-                fit_release_inside,
-                fit_wall_grasp,
-            ),
-            strict=False,
-        )
-        if v is not None
+    options = {
+        "tables": tables,
+        "world": world,
+        "gripper": gripper,
+        "seed": seed,
+        "replicates": replicates,
+        "generations": generations,
+        "parents": parents,
+        "offspring": offspring,
+        "epochs": epochs,
+        "steps": steps,
+        "mutation_rate": mutation_rate,
+        "elitism": elitism,
+        "weight_range": weight_range,
+        "seed_mode": seed_mode,
+        "reevaluate": reevaluate,
+        "reevaluate_lives": reevaluate_lives,
+        "fit_near": fit_near,
+        "fit_front": fit_front,
+        "fit_pickup": fit_pickup,
+        "fit_holding": fit_holding,
+        "fit_release": fit_release,
+        "fit_failed_pickup": fit_failed_pickup,
+        "fit_release_inside": fit_release_inside,
+        "fit_wall_grasp": fit_wall_grasp,
     }
     with cli_errors():
-        check_executor(executor, 1 if workers is None else workers, scheduler)
         if resume:
             if out is None:
                 raise fail("--resume needs --out RUN_DIR (the run to continue)")
-            given = {**ga_given, **{f"fit_{k}": v for k, v in fit_given.items()}}
-            if seed is not None:
-                given["seed"] = seed
-            if replicates is not None:
-                given["replicates"] = replicates
-            if world is not None:
-                given["world"] = world
-            if gripper is not None:
-                given["gripper"] = gripper
+            check_executor(executor or "local", 1 if workers is None else workers, scheduler)
             run = Run.open(out, tables=tables)
-            _check_resume(run, given)
+            if experiment is not None:
+                _check_resume_experiment(run, load_experiment(experiment).with_options(options), experiment)
+            else:
+                given = {k: v for k, v in options.items() if v is not None and k != "tables"}
+                _check_resume(run, given)
             err_console.print(
                 f"[dim]resuming {out}: generations done per replicate {run.replicates_state()}[/dim]", highlight=False
             )
             _say_mock_tables(run.spec.tables)
         else:
-            seed = 0 if seed is None else seed
-            cfg = GAConfig().replace(**ga_given)
-            fw = FitnessWeights().replace(**fit_given)
-            source = resolve_tables(tables)
+            exp = load_experiment(experiment if experiment is not None else paper_experiment_path())
+            exp = exp.with_options(
+                {**options, "out": out, "workers": workers, "executor": executor, "scheduler": scheduler}
+            )
+            executor = exp.execution.get("executor", "local")
+            workers = exp.execution.get("workers")
+            scheduler = exp.execution.get("scheduler")
+            check_executor(executor, 1 if workers is None else workers, scheduler)
+            source = exp.resolve_tables()
             err_console.print(f"[dim]tables: {escape(source.description)}[/dim]", highlight=False, soft_wrap=True)
             _say_mock_tables(source)
-            spec = RunSpec(
-                seed=seed,
-                replicates=10 if replicates is None else replicates,
-                ga=cfg,
-                fitness=fw,
+            if experiment is not None:
+                err_console.print(
+                    f"[dim]experiment {escape(str(exp.source))}: {escape(exp.label)}[/dim]",
+                    highlight=False,
+                    soft_wrap=True,
+                )
+            spec = exp.run_spec(
                 tables=source,
-                world=resolve_world(world, gripper),
+                world=exp.resolve_world(),
                 date=_dt.datetime.now().astimezone().isoformat(timespec="seconds"),
                 command=" ".join(["khepera"] + [shlex.quote(a) for a in sys.argv[1:]]),
             )
-            out = out if out is not None else _default_out(seed)
+            out = Path(exp.execution["out"]) if "out" in exp.execution else _default_out(spec.seed)
             run = Run.create(out, spec)
         spec = run.spec
         n_workers = workers if workers is not None else min(cores(), spec.replicates)
-        if executor == "local":
+        if executor in (None, "local"):
             n_workers = max(1, min(n_workers, spec.replicates))
         t0 = time.monotonic()
         evaluator = make_evaluator(
@@ -276,9 +287,10 @@ def evolve_command(
             spec.world.json,
             spec.ga.epochs,
             spec.ga.steps,
-            executor=executor,
+            executor=executor or "local",
             workers=n_workers,
             scheduler=scheduler,
+            architecture=spec.architecture,
         )
         err_console.print(f"[dim]run {out}: evaluating {evaluator.describe()}[/dim]", highlight=False, soft_wrap=True)
         try:
@@ -317,6 +329,40 @@ def _say_mock_tables(source: Any) -> None:
             highlight=False,
             soft_wrap=True,
         )
+
+
+def _check_resume_experiment(run: Any, given: Any, path: Path) -> None:
+    """Refuse ``--resume --experiment FILE`` when FILE (with the options) is not the run's experiment: one line
+    naming the first field that differs."""
+    from evolve.experiment import Experiment
+
+    current = Experiment.of_spec(run.spec)
+    want, have = _flat(given.results_dict()), _flat(current.results_dict())
+    for key in sorted(set(want) | set(have)):
+        if want.get(key) != have.get(key):
+            raise fail(
+                f"{path}: {key} is {_show(want.get(key))}, the run's is {_show(have.get(key))} "
+                f"({run.directory / 'run.json'}); a resumed run keeps its experiment"
+            )
+    tables = given.resolve_tables()
+    if tables.sha256 != run.spec.tables.sha256:
+        raise fail(f"{path}: tables {given.tables!r} are not the tables the run was evolved on (sha256 differs)")
+    if given.resolve_world().json != run.spec.world.json:
+        raise fail(f"{path}: world {given.world!r} (gripper {given.gripper!r}) is not the run's world")
+
+
+def _flat(data: Any, prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in data.items():
+        if isinstance(value, dict):
+            out.update(_flat(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def _show(value: Any) -> str:
+    return "missing" if value is None else str(value)
 
 
 def _check_resume(run: Any, given: dict[str, Any]) -> None:

@@ -110,15 +110,16 @@ def test_fitness_and_ga_options_reach_the_run(tmp_path: Path, evolve):
     assert m["fitness"]["release"] == 7.0 and m["fitness"]["wall_grasp"] == 0.5
     assert m["ga"]["elitism"] is True and m["ga"]["seed_mode"] == "individual" and m["ga"]["weight_range"] == 3.0
     genome = json.loads((out / "rep00" / "best.json").read_text())
-    assert genome["encoding"]["weight_range"] == 3.0
+    assert genome["encoding"] == "8bit" and genome["decoding"]["weight_range"] == 3.0
 
 
 def test_bad_input_is_one_line(tmp_path: Path, evolve):
     assert "table folder not found" in one_error_line(
         runner.invoke(app, ["evolve", "--tables", str(tmp_path / "none"), "--out", str(tmp_path / "r")])
     )
-    assert "mutation_rate must lie in" in one_error_line(evolve("--out", str(tmp_path / "r"), "--mutation-rate", "2"))
-    assert "seed_mode must be one of" in one_error_line(evolve("--out", str(tmp_path / "r"), "--seed-mode", "x"))
+    line = one_error_line(evolve("--out", str(tmp_path / "r"), "--mutation-rate", "2"))
+    assert line == "error: --mutation-rate must lie in [0, 1], got 2.0"
+    assert "--seed-mode must be one of" in one_error_line(evolve("--out", str(tmp_path / "r"), "--seed-mode", "x"))
     assert "--resume needs --out" in one_error_line(runner.invoke(app, ["evolve", "--resume"]))
     blocker = tmp_path / "file"
     blocker.write_text("x")
@@ -200,10 +201,10 @@ def test_report_refuses_a_genome_of_another_version_and_malformed_tables(tmp_pat
     assert evolve("--out", str(out), "--generations", "1", "--replicates", "1").exit_code == 0
     best = out / "rep00" / "best.json"
     data = json.loads(best.read_text())
-    data["format_version"] = 2
+    data["format_version"] = 3
     best.write_text(json.dumps(data))
     line = one_error_line(runner.invoke(app, ["report", str(out), "--out", str(tmp_path / "rep")]))
-    assert str(best) in line and "format_version 2" in line
+    assert str(best) in line and "format_version 3" in line
     broken = tmp_path / "tables"
     broken.mkdir()
     for name in ("wall.csv", "target.csv", "motor.csv"):

@@ -132,7 +132,7 @@ def test_elitism_keeps_one_intact_copy_per_parent():
 
 def test_reproduce_checks_shapes():
     cfg = GAConfig()
-    with pytest.raises(EvolveError, match=r"\(100, 24\) uint8"):
+    with pytest.raises(EvolveError, match=r"\(100, n_parameters\) uint8"):
         ga.reproduce(np.zeros((10, 24), dtype=np.uint8), np.zeros(10), np.random.default_rng(0), cfg)
 
 

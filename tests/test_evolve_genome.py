@@ -14,6 +14,7 @@ from evolve.errors import GenomeError
 from evolve.genome import (
     ARCHITECTURE,
     FORMAT_VERSION,
+    N_PARAMETERS,
     Genome,
     bits_to_genes,
     decode_genes,
@@ -21,8 +22,10 @@ from evolve.genome import (
     genes_to_bits,
     load_genome,
 )
+from simulator.network import PAPER, Architecture
 
 GENES = np.arange(24, dtype=np.uint8) * 11  # 0, 11, ..., 253
+DATA = Path(__file__).parent / "data"
 
 
 def _genome(**kw) -> Genome:
@@ -65,8 +68,8 @@ def test_bits_are_msb_first():
 
 
 def test_bad_genes_are_refused():
-    with pytest.raises(GenomeError, match="24 genes"):
-        decode_genes(np.zeros(23, dtype=int))
+    with pytest.raises(GenomeError, match=r"shape \(24,\) for the perceptron 5-4"):
+        _genome(genes=np.zeros(23, dtype=np.uint8))
     with pytest.raises(GenomeError, match="0..255"):
         decode_genes(np.full(24, 256))
     with pytest.raises(GenomeError, match="integers"):
@@ -85,10 +88,11 @@ def test_save_load_round_trip(tmp_path: Path):
     assert np.array_equal(back.weights, decode_genes(GENES, 5.0))
     data = json.loads(path.read_text())
     # the file has what a reader needs: bits, weights (also for the simulator's --genome), mapping, provenance
-    assert data["format_version"] == FORMAT_VERSION
+    assert data["format_version"] == FORMAT_VERSION == 2
     assert data["bits"] == genes_to_bits(GENES)
     assert data["weights"] == [float(w) for w in decode_genes(GENES, 5.0)]
-    assert data["architecture"]["inputs"][2]["formula"] == "(obs[0] + obs[1]) / 2"
+    assert data["architecture"] == PAPER.to_dict() and data["architecture"]["inputs"][2] == "mean(s0,s1)"
+    assert data["encoding"] == "8bit" and data["decoding"]["weight_range"] == 5.0 and data["n_parameters"] == 24
     assert data["thresholds"] == {"pickup": 0.5, "release": 0.5}
     assert data["motor_states"]["speeds_left"] == [-2.0, -1.0, 1.0, 2.0]
     assert data["provenance"]["generation"] == 7
@@ -113,7 +117,7 @@ def _edited(tmp_path: Path, edit) -> Path:
 @pytest.mark.parametrize(
     "edit, message",
     [
-        (lambda d: d.update(format_version=2), "format_version 2"),
+        (lambda d: d.update(format_version=3), "format_version 3"),
         (lambda d: d.pop("format_version"), "format_version must be an integer"),
         (lambda d: d.update(format="khepera-hil world"), "not a genome file"),
         (lambda d: d.update(genes=d["genes"][:20]), "'genes' must be a list of 24 integers"),
@@ -122,11 +126,13 @@ def _edited(tmp_path: Path, edit) -> Path:
         (lambda d: d.update(bits="0" * 192), "'bits' does not match"),
         (lambda d: d["weights"].__setitem__(5, 9.0), r"weights\[5\]"),
         (lambda d: d.update(weights=d["weights"] + [0.0]), "'weights' must be 24 numbers"),
-        (lambda d: d["encoding"].update(bits_per_parameter=16), "encoding must be 8 bits"),
-        (lambda d: d["encoding"].update(mapping="w = g"), "mapping"),
+        (lambda d: d["decoding"].update(bits_per_parameter=16), "decoding must be 8 bits"),
+        (lambda d: d["decoding"].update(mapping="w = g"), "mapping"),
+        (lambda d: d.update(encoding="4bit"), "encoding must be one of 8bit, real"),
         (lambda d: d["architecture"].update(hidden_units=4), "architecture.hidden_units"),
-        (lambda d: d["architecture"]["inputs"][0].update(source="s1"), r"architecture.inputs\[0\]"),
-        (lambda d: d["architecture"].update(outputs=d["architecture"]["outputs"][:3]), "architecture.outputs"),
+        (lambda d: d["architecture"]["inputs"].__setitem__(0, "s9"), "architecture"),
+        (lambda d: d["architecture"].update(outputs=d["architecture"]["outputs"][:3]), "n_parameters"),
+        (lambda d: d["architecture"].update(hidden=3), "architecture.kind"),
         (lambda d: d.update(thresholds={"pickup": 0.5, "release": 0.7}), "thresholds"),
         (lambda d: d.pop("architecture"), "missing 'architecture'"),
         (lambda d: d.update(provenance=[1]), "provenance"),
@@ -172,3 +178,52 @@ def test_architecture_matches_the_simulator_controller():
     forward(w, obs, out)
     W = w[:20].reshape(4, 5)  # params[5*o + k]: output-major, as the file says
     assert np.allclose(out, 1 / (1 + np.exp(-(W @ x + w[20:]))))
+
+
+def test_a_version_1_file_of_the_first_runs_loads_as_the_papers_perceptron_with_8bit_genes(tmp_path: Path):
+    """tests/data/genome_v1.json was written by khepera evolve before architectures (format version 1)."""
+    path = DATA / "genome_v1.json"
+    raw = json.loads(path.read_text())
+    assert raw["format_version"] == 1
+    g = load_genome(path)
+    assert g.architecture == PAPER and g.encoding == "8bit" and g.n_parameters == N_PARAMETERS
+    assert g.genes.tolist() == raw["genes"] and np.allclose(g.weights, raw["weights"], atol=1e-12)
+    out = g.save(tmp_path / "v2.json")  # saved again: version 2, the same genome
+    assert json.loads(out.read_text())["format_version"] == 2
+    assert load_genome(out) == g
+
+
+def test_version_1_faults_are_still_named(tmp_path: Path):
+    raw = json.loads((DATA / "genome_v1.json").read_text())
+    raw["architecture"]["hidden_units"] = 4
+    path = tmp_path / "v1.json"
+    path.write_text(json.dumps(raw))
+    with pytest.raises(GenomeError, match="architecture.hidden_units is 4"):
+        load_genome(path)
+
+
+def test_real_genes_and_other_architectures_round_trip(tmp_path: Path):
+    arch = Architecture(inputs=("s0", "s2", "s3", "s5", "barrier", "bias"), hidden=3, recurrent=True, activation="tanh")
+    genes = np.random.default_rng(2).normal(0, 3, arch.n_parameters)
+    g = Genome(genes=genes, architecture=arch, encoding="real", threshold=0.75)
+    path = g.save(tmp_path / "r.json")
+    data = json.loads(path.read_text())
+    assert data["encoding"] == "real" and "bits" not in data and data["genes"] == data["weights"]
+    assert data["architecture"]["kind"] == "elman" and data["n_parameters"] == arch.n_parameters
+    back = load_genome(path)
+    assert back == g and back.architecture == arch and np.array_equal(back.weights, genes)
+    with pytest.raises(GenomeError, match="no bit string"):
+        _ = back.bits
+    # 8-bit genes of a hidden-layer network
+    arch2 = Architecture(hidden=4)
+    g2 = Genome(genes=np.arange(arch2.n_parameters, dtype=np.uint8), architecture=arch2)
+    assert load_genome(g2.save(tmp_path / "h.json")) == g2
+    # a real genome with a non-number, or a weight that is not its gene
+    data["genes"][0] = "x"
+    path.write_text(json.dumps(data))
+    with pytest.raises(GenomeError, match=f"'genes' must be a list of {arch.n_parameters} numbers"):
+        load_genome(path)
+    data["genes"][0] = data["weights"][0] + 1.0
+    path.write_text(json.dumps(data))
+    with pytest.raises(GenomeError, match=r"weights\[0\]"):
+        load_genome(path)

@@ -157,10 +157,10 @@ def test_genome_errors_show_plain_numbers(make, fragment):
 
 def test_a_weights_mismatch_and_a_bad_encoding_show_plain_numbers(tmp_path, good):
     data = json.loads(json.dumps(good))
-    data["encoding"]["weight_range"] = -2
+    data["decoding"]["weight_range"] = -2
     path = tmp_path / "r.json"
     path.write_text(json.dumps(data))
-    with pytest.raises(GenomeError, match=r"encoding.weight_range must be a positive number, got -2$"):
+    with pytest.raises(GenomeError, match=r"decoding.weight_range must be a positive number, got -2$"):
         load_genome(path)
 
 
