@@ -36,7 +36,7 @@ from khepera_cli.common import (
     say_table_warnings,
     with_connection,
 )
-from khepera_common.checks import check_number
+from khepera_common.checks import check_number, positive_int
 
 __all__ = ["download_command", "compare_command", "LiveDisplay", "PlainDisplay"]
 
@@ -455,10 +455,12 @@ def _placement_prompt(display: PlainDisplay) -> Callable[[str], str]:
     return ask
 
 
-def _confirm_long_run(port: str, genome: Path, config: Any, judge: str, placement: str, world: Optional[Path]) -> None:
+def _confirm_long_run(
+    port: str, genome: Path, config: Any, judge: str, placement: str, world: Optional[Path], runs: int = 1
+) -> None:
     """Before a run on a real robot in real time: how long it takes, what the person must do, and a yes."""
     per_epoch = config.steps * config.period_s
-    total = config.epochs * (per_epoch + config.settle_s)
+    total = runs * config.epochs * (per_epoch + config.settle_s)
     sheet = shlex.join(
         [
             "khepera",
@@ -473,7 +475,9 @@ def _confirm_long_run(port: str, genome: Path, config: Any, judge: str, placemen
             "sheet.svg",
         ]
     )
-    epochs = f"{config.epochs} epoch{'s' if config.epochs != 1 else ''}"
+    epochs = f"{config.epochs} epoch{'s' if config.epochs != 1 else ''}" + (
+        f" in each of {runs} runs (life k: --seed {config.seed} + k)" if runs > 1 else ""
+    )
     lines = [
         f"This run drives the robot on {port} for about {duration_text(total)}: {epochs} x "
         f"{config.steps} steps of {config.period_s * 1000:.0f} ms ({duration_text(per_epoch)} per epoch, plus "
@@ -495,6 +499,14 @@ def _confirm_long_run(port: str, genome: Path, config: Any, judge: str, placemen
     confirm_start(lines, "Start the run?")
 
 
+def _life_log(log_path: Path, genome_index: int, life: int, genomes: int, lives: int) -> Path:
+    """The log of one life: ``log_path`` itself for a single run; else ``<stem>[-genomeN]-lifeK.csv`` beside it."""
+    if genomes == 1 and lives == 1:
+        return log_path
+    tag = (f"-genome{genome_index + 1}" if genomes > 1 else "") + f"-life{life}"
+    return log_path.with_name(f"{log_path.stem}{tag}{log_path.suffix or '.csv'}")
+
+
 def _run(
     genome: Path,
     connection: Connection,
@@ -509,156 +521,300 @@ def _run(
     world: Optional[Path],
     force: bool = False,
     yes: bool = False,
+    *,
+    more_genomes: tuple[Path, ...] = (),
+    lives: int = 1,
 ) -> None:
-    from harness.compare import compare_rows, simulate_genome
-    from harness.cycle import DownloadConfig, DownloadRun, quiet_link_warnings
-    from harness.cyclelog import CycleLog
+    from harness.cycle import DownloadConfig, quiet_link_warnings
     from harness.genome import load_harness_genome
     from harness.judge import NoKeys, TerminalKeys
-    from harness.linkbudget import cycle_budget
-    from harness.placement import NoPlacement, PromptPlacer, SupervisorPlacer, find_supervisor
     from harness.setup import default_log_path, world_for_genome
 
+    genomes = (genome, *more_genomes)
     with cli_errors():
         # everything is checked before the robot is touched
-        g = load_harness_genome(genome)
-        config = DownloadConfig(epochs=epochs, steps=steps, seed=seed, judge=judge)
-        check_number("--time-scale", connection.time_scale, positive=True)
-        log_path = log if log is not None else default_log_path(g)
-        _check_log(log_path, force)
-        sim_tables, tables_note = _tables(g, tables, compare_sim)
-        if sim_tables is not None:
-            say_table_warnings(sim_tables)
-        the_world, world_note = world_for_genome(g, world)
-        err_console.print(f"[dim]{escape(tables_note)}; {escape(world_note)}[/dim]", highlight=False)
-        mock_tables = _mock_tables(g, sim_tables)
-        for line in mock_tables:
-            err_console.print(f"[yellow]mock tables:[/yellow] {escape(line)}", highlight=False, soft_wrap=True)
+        positive_int("--lives", lives)
+        plans = []
+        for gi, path in enumerate(genomes):
+            g = load_harness_genome(path)
+            configs = [DownloadConfig(epochs=epochs, steps=steps, seed=seed + k, judge=judge) for k in range(lives)]
+            check_number("--time-scale", connection.time_scale, positive=True)
+            base = log if log is not None else default_log_path(g)
+            logs = [_life_log(base, gi, k, len(genomes), lives) for k in range(lives)]
+            for life_log in logs:
+                _check_log(life_log, force)
+            sim_tables, tables_note = _tables(g, tables, compare_sim)
+            if sim_tables is not None:
+                say_table_warnings(sim_tables)
+            the_world, world_note = world_for_genome(g, world)
+            err_console.print(f"[dim]{escape(tables_note)}; {escape(world_note)}[/dim]", highlight=False)
+            mock_tables = _mock_tables(g, sim_tables)
+            for line in mock_tables:
+                err_console.print(f"[yellow]mock tables:[/yellow] {escape(line)}", highlight=False, soft_wrap=True)
+            plans.append((path, g, configs, logs, sim_tables, tables_note, the_world, world_note, mock_tables))
         keys = TerminalKeys() if judge == "operator" else NoKeys()
-        display = LiveDisplay() if console.is_terminal else PlainDisplay()
+        results: list[tuple[Any, Any, Any, dict[str, Any]]] = []
         try:
             # the driver's warnings about a safety stop on a dead line: the summary says it in one line instead
             with quiet_link_warnings(), connection.open(require_gripper=True) as robot:
-                sup = find_supervisor(robot)
-                robot_mock = sup is not None or origin.robot_is_mock(robot)
-                display.robot_label = (
-                    f"{MOCK_TITLE[1:-1]} (name a real one with --port)"
-                    if connection.builtin_mock
-                    else f"{robot.name}{' (mock robot)' if robot_mock else ''}"
-                )
-                if mock_tables and not robot_mock:
-                    err_console.print(
-                        f"[bold yellow]warning:[/bold yellow] {escape(robot.name)} is not a mock robot, "
-                        f"but {escape('; '.join(mock_tables))}. What the genome does here says little "
-                        "about the method: calibrate this robot (khepera calibrate ir, khepera "
-                        "calibrate motors) and evolve on its own tables.",
-                        highlight=False,
-                        soft_wrap=True,
-                    )
-                if no_placement:
-                    placer: Any = NoPlacement()
-                elif sup is not None:
-                    placer = SupervisorPlacer(sup)
-                else:
-                    placer = PromptPlacer(
-                        the_world,
-                        prompt=_placement_prompt(display),
-                        say=lambda s: console.print(s, highlight=False, markup=False),
-                    )
-                if not robot_mock and connection.time_scale == 1 and not yes:
-                    _confirm_long_run(robot.name, genome, config, judge, placer.kind, world)
-                cycle_log = CycleLog(log_path)
-                baud = robot.settings.baudrate
-                budget = cycle_budget(baud, robot.settings.stopbits)  # the line's share of each 100 ms step
-                if budget.safe:
-                    console.print(budget.message, highlight=False, markup=False, soft_wrap=True)
-                else:
-                    err_console.print(
-                        f"[yellow]warning:[/yellow] {escape(budget.message)}", highlight=False, soft_wrap=True
-                    )
-                context = {
-                    "port": robot.name,
-                    "baud": baud,
-                    "time_scale": connection.time_scale,
-                    "clock": type(robot.link.clock).__name__,
-                    "tables_note": tables_note,
-                    "world_note": world_note,
-                    "robot_is_mock": robot_mock,
-                    "mock_tables": mock_tables,
-                    "link_budget": {
-                        "line_s": round(budget.line_s, 4),
-                        "total_s": round(budget.total_s, 4),
-                        "share": round(budget.share, 3),
-                        "safe": budget.safe,
-                    },
-                }
-                run = DownloadRun(
-                    robot,
-                    g,
-                    sim_tables,
-                    the_world,
-                    config,
-                    cycle_log,
-                    placer=placer,
-                    supervisor=sup,
-                    keys=keys,
-                    observer=display,
-                    context=context,
-                )
-                console.print(
-                    f"running {g.path} on {robot.name}: {epochs} x {steps} steps, judge {judge}, "
-                    f"placement by {placer.kind}; log {cycle_log.path}",
-                    highlight=False,
-                    markup=False,
-                )
-                summary = run.run()
-                close = getattr(sup, "close", None)
-                if callable(close) and not hasattr(robot.link.port, "supervisor"):
-                    close()
+                asked = False
+                for path, g, configs, logs, sim_tables, tables_note, the_world, world_note, mock_tables in plans:
+                    for config, life_log in zip(configs, logs, strict=True):
+                        summary = _one_life(
+                            robot,
+                            connection,
+                            path,
+                            g,
+                            config,
+                            life_log,
+                            sim_tables,
+                            tables_note,
+                            the_world,
+                            world_note,
+                            mock_tables,
+                            keys,
+                            no_placement,
+                            world,
+                            compare_sim,
+                            yes or asked,
+                            runs=len(genomes) * lives,
+                        )
+                        asked = True
+                        results.append((path, g, config, summary))
+                        if summary["status"] != "completed":
+                            break
+                    if results and results[-1][3]["status"] != "completed":
+                        break
         finally:
-            display.close()
             keys.close()
-        console.print(_summary_tables(summary))
-        t = summary["timing"]
-        console.print(
-            f"cycles: median {_fmt_s(t['cycle_median_s'])}, 99th percentile {_fmt_s(t['cycle_p99_s'])}, "
-            f"{t['overruns']} overran {_fmt_s(t['period_s'])}; serial line {_fmt_s(t['serial_median_s'])} "
-            f"median per cycle",
-            highlight=False,
-        )
-        if summary["accuracy"] is not None:
-            a = summary["accuracy"]
-            parts = [
-                f"{name.replace('_', ' ')} {v['correct']}/{v['total']}"
-                for name, v in a.items()
-                if isinstance(v, dict) and "correct" in v
-            ]
-            console.print("judge against the mock's ground truth: " + ", ".join(parts), highlight=False)
-        fit = summary["fitness"]["judge"] or {}
-        if fit.get("note"):
-            console.print(f"[dim]fitness: {escape(fit['note'])}[/dim]", highlight=False)
-        if compare_sim and summary["status"] in ("completed", "interrupted"):
-            sim = simulate_genome(
-                g, sim_tables, the_world, epochs=max(1, summary["epochs_done"]), steps=steps, seed=seed
-            )
-            rows = compare_rows(
-                summary["judge_events"],
-                sim,
-                fit.get("value"),
-                summary.get("truth_events"),
-                (summary["fitness"]["truth"] or {}).get("value"),
-            )
-            summary["compare"] = {"simulation": sim, "rows": rows}
-            cycle_log.write_summary(summary)
-            console.print(compare_table(rows, summary.get("truth_events") is not None))
-        console.print(f"log: {summary['log']} (summary {cycle_log.summary_path})", highlight=False, markup=False)
-        status = summary["status"]
+        if compare_sim and (len(genomes) > 1 or lives > 1):
+            _transfer(results, plans, log if log is not None else None)
+        status = results[-1][3]["status"] if results else "completed"
+        summary = results[-1][3] if results else {}
         if status == "interrupted":
             raise fail("interrupted: motors stopped, gripper open, arm up; the log is kept", 130)
         if status == "error":  # the message is the error itself: no 'error: error: ...'
             raise fail(f"{summary['message']} (the log up to then is kept)")
         if status != "completed":
             raise fail(f"{status}: {summary['message']} (the log up to then is kept)")
+
+
+def _one_life(
+    robot: Any,
+    connection: Connection,
+    genome: Path,
+    g: Any,
+    config: Any,
+    log_path: Path,
+    sim_tables: Any,
+    tables_note: str,
+    the_world: Any,
+    world_note: str,
+    mock_tables: list[str],
+    keys: Any,
+    no_placement: bool,
+    world: Optional[Path],
+    compare_sim: bool,
+    yes: bool,
+    runs: int = 1,
+) -> dict[str, Any]:
+    """One run of a genome on the open robot: its display, placement, log and summary, printed; with
+    ``compare_sim``, the simulator's run with the same seed beside it (in the summary's ``compare``)."""
+    from harness.compare import compare_rows, simulate_genome
+    from harness.cycle import DownloadRun
+    from harness.cyclelog import CycleLog
+    from harness.linkbudget import cycle_budget
+    from harness.placement import NoPlacement, PromptPlacer, SupervisorPlacer, find_supervisor
+
+    judge = config.judge
+    display = LiveDisplay() if console.is_terminal else PlainDisplay()
+    try:
+        sup = find_supervisor(robot)
+        robot_mock = sup is not None or origin.robot_is_mock(robot)
+        display.robot_label = (
+            f"{MOCK_TITLE[1:-1]} (name a real one with --port)"
+            if connection.builtin_mock
+            else f"{robot.name}{' (mock robot)' if robot_mock else ''}"
+        )
+        if mock_tables and not robot_mock:
+            err_console.print(
+                f"[bold yellow]warning:[/bold yellow] {escape(robot.name)} is not a mock robot, "
+                f"but {escape('; '.join(mock_tables))}. What the genome does here says little "
+                "about the method: calibrate this robot (khepera calibrate ir, khepera "
+                "calibrate motors) and evolve on its own tables.",
+                highlight=False,
+                soft_wrap=True,
+            )
+        if no_placement:
+            placer: Any = NoPlacement()
+        elif sup is not None:
+            placer = SupervisorPlacer(sup)
+        else:
+            placer = PromptPlacer(
+                the_world,
+                prompt=_placement_prompt(display),
+                say=lambda s: console.print(s, highlight=False, markup=False),
+            )
+        if not robot_mock and connection.time_scale == 1 and not yes:
+            _confirm_long_run(robot.name, genome, config, judge, placer.kind, world, runs)
+        cycle_log = CycleLog(log_path)
+        baud = robot.settings.baudrate
+        budget = cycle_budget(baud, robot.settings.stopbits)  # the line's share of each 100 ms step
+        if budget.safe:
+            console.print(budget.message, highlight=False, markup=False, soft_wrap=True)
+        else:
+            err_console.print(f"[yellow]warning:[/yellow] {escape(budget.message)}", highlight=False, soft_wrap=True)
+        context = {
+            "port": robot.name,
+            "baud": baud,
+            "time_scale": connection.time_scale,
+            "clock": type(robot.link.clock).__name__,
+            "tables_note": tables_note,
+            "world_note": world_note,
+            "robot_is_mock": robot_mock,
+            "mock_tables": mock_tables,
+            "link_budget": {
+                "line_s": round(budget.line_s, 4),
+                "total_s": round(budget.total_s, 4),
+                "share": round(budget.share, 3),
+                "safe": budget.safe,
+            },
+        }
+        run = DownloadRun(
+            robot,
+            g,
+            sim_tables,
+            the_world,
+            config,
+            cycle_log,
+            placer=placer,
+            supervisor=sup,
+            keys=keys,
+            observer=display,
+            context=context,
+        )
+        console.print(
+            f"running {g.path} on {robot.name}: {config.epochs} x {config.steps} steps, judge {judge}, "
+            f"placement by {placer.kind}, seed {config.seed}; log {cycle_log.path}",
+            highlight=False,
+            markup=False,
+        )
+        summary = run.run()
+        close = getattr(sup, "close", None)
+        if callable(close) and not hasattr(robot.link.port, "supervisor"):
+            close()
+    finally:
+        display.close()
+    console.print(_summary_tables(summary))
+    t = summary["timing"]
+    console.print(
+        f"cycles: median {_fmt_s(t['cycle_median_s'])}, 99th percentile {_fmt_s(t['cycle_p99_s'])}, "
+        f"{t['overruns']} overran {_fmt_s(t['period_s'])}; serial line {_fmt_s(t['serial_median_s'])} "
+        f"median per cycle",
+        highlight=False,
+    )
+    if summary["accuracy"] is not None:
+        a = summary["accuracy"]
+        parts = [
+            f"{name.replace('_', ' ')} {v['correct']}/{v['total']}"
+            for name, v in a.items()
+            if isinstance(v, dict) and "correct" in v
+        ]
+        console.print("judge against the mock's ground truth: " + ", ".join(parts), highlight=False)
+    fit = summary["fitness"]["judge"] or {}
+    if fit.get("note"):
+        console.print(f"[dim]fitness: {escape(fit['note'])}[/dim]", highlight=False)
+    if compare_sim and summary["status"] in ("completed", "interrupted"):
+        sim = simulate_genome(
+            g, sim_tables, the_world, epochs=max(1, summary["epochs_done"]), steps=config.steps, seed=config.seed
+        )
+        rows = compare_rows(
+            summary["judge_events"],
+            sim,
+            fit.get("value"),
+            summary.get("truth_events"),
+            (summary["fitness"]["truth"] or {}).get("value"),
+        )
+        summary["compare"] = {"simulation": sim, "rows": rows}
+        cycle_log.write_summary(summary)
+        console.print(compare_table(rows, summary.get("truth_events") is not None))
+    console.print(f"log: {summary['log']} (summary {cycle_log.summary_path})", highlight=False, markup=False)
+    return summary
+
+
+def _transfer(results: list[tuple[Any, Any, Any, dict[str, Any]]], plans: list[Any], log: Optional[Path]) -> None:
+    """Robot / simulation per genome and over all, on matched starts (the completed lives, each against the
+    simulator's life with its seed): printed, and written to ``<log stem>-transfer.json``."""
+    from harness.compare import life_of_simulation, life_of_summary, transfer, transfer_overall
+    from khepera_common.files import atomic_write_json
+
+    per: dict[str, Any] = {}
+    which = "judge"
+    for _, _, _, summary in results:
+        if summary["status"] == "completed" and summary.get("truth_events") is not None:
+            which = "truth"
+    for path, *_ in plans:
+        done = [s for p, _, _, s in results if p == path and s["status"] == "completed" and "compare" in s]
+        if not done:
+            continue
+        per[str(path)] = transfer(
+            [life_of_summary(s, which) for s in done], [life_of_simulation(s["compare"]["simulation"]) for s in done]
+        )
+    if not per:
+        return
+    overall = transfer_overall(per)
+    t = Table(
+        title=f"transfer on matched starts: robot ({'mock truth' if which == 'truth' else 'judge'}) / simulation, "
+        "per life"
+    )
+    for col in ("genome", "lives", "robot: objects", "sim: objects", "objects ratio", "robot: fitness", "sim: fitness"):
+        t.add_column(col, justify="right")
+    t.add_column("fitness ratio", justify="right")
+    for name, tr in per.items():
+        t.add_row(
+            name,
+            str(tr["lives"]),
+            _num(tr["robot"]["objects"]),
+            _num(tr["sim"]["objects"]),
+            _num(tr["objects_ratio"]),
+            _num(tr["robot"]["fitness"]),
+            _num(tr["sim"]["fitness"]),
+            _num(tr["fitness_ratio"]),
+        )
+    t.add_row(
+        "over all",
+        "",
+        _num(overall["robot"]["objects"]),
+        _num(overall["sim"]["objects"]),
+        _num(overall["objects_ratio"]),
+        _num(overall["robot"]["fitness"]),
+        _num(overall["sim"]["fitness"]),
+        _num(overall["fitness_ratio"]),
+    )
+    console.print(t)
+    fl = overall["floor"]
+    console.print(
+        f"floor (the weakest individual on the robot): {fl['individual']}, {_num(fl['objects'])} objects per life "
+        f"(simulation {_num(fl['sim_objects'])}); lowest single life {_num(fl['lowest_life'])}",
+        highlight=False,
+        markup=False,
+        soft_wrap=True,
+    )
+    first_log = Path(results[0][3]["log"])
+    stem = log.stem if log is not None else first_log.stem.rsplit("-life", 1)[0]
+    out = first_log.with_name(f"{stem}-transfer.json")
+    atomic_write_json(
+        out,
+        {
+            "format": "khepera-hil transfer",
+            "format_version": 1,
+            "robot_figures": "mock ground truth" if which == "truth" else "judge",
+            "individuals": per,
+            "overall": overall,
+            "logs": [s["log"] for *_, s in results],
+        },
+    )
+    console.print(f"transfer: {out}", highlight=False, markup=False)
 
 
 @with_connection()
@@ -683,7 +839,10 @@ def download_command(
 
 @with_connection()
 def compare_command(
-    genome: Annotated[Path, typer.Argument(help="genome.json (the evolved controller)")],
+    genomes: Annotated[
+        list[Path],
+        typer.Argument(help="genome.json files (evolved controllers): one, or several for the transfer over all"),
+    ],
     connection: Connection,
     epochs: EpochsOption = 5,
     steps: StepsOption = 500,
@@ -695,6 +854,31 @@ def compare_command(
     world: WorldOption = None,
     force: ForceOption = False,
     yes: YesOption = False,
+    lives: Annotated[
+        int,
+        typer.Option(
+            "--lives",
+            help="Lives per genome on each side: life k on the robot and in the simulator with seed --seed + k "
+            "(matched starts).",
+        ),
+    ] = 1,
 ) -> None:
-    """Run the genome on the robot and in the simulator; print the two event tables side by side."""
-    _run(genome, connection, epochs, steps, judge, no_placement, log, seed, True, tables, world, force, yes)
+    """Run genomes on the robot and in the simulator on matched starts: the event tables side by side, the transfer
+    (robot / simulation, objects out and fitness) per genome and over all, and the weakest on the robot."""
+    _run(
+        genomes[0],
+        connection,
+        epochs,
+        steps,
+        judge,
+        no_placement,
+        log,
+        seed,
+        True,
+        tables,
+        world,
+        force,
+        yes,
+        more_genomes=tuple(genomes[1:]),
+        lives=lives,
+    )

@@ -25,7 +25,11 @@ from rich.table import Column, Table
 
 from khepera_cli.common import Connection, cli_errors, console, err_console, fail, say_table_warnings
 
-__all__ = ["replicate_command"]
+__all__ = ["replicate_command", "DEFAULT_WORLDS"]
+
+DEFAULT_WORLDS = "evorobot,paper"
+"""``--world``'s default: :data:`replication.settings.DEFAULT_WORLDS` (written out: the command line does not import
+the replication before it runs)."""
 
 
 @contextlib.contextmanager
@@ -148,14 +152,33 @@ def replicate_command(
         str,
         typer.Option(
             "--world",
-            help="The world to evolve and test in: paper (the default: targets 20 mm clear of the walls), "
-            "evorobot (Evorobot*'s rule: 120 mm), or a world file.",
+            help="The worlds to evolve and test in, comma-separated, the replication's default first: evorobot "
+            "(Evorobot*'s placement: the target's centre 120 mm from the walls), paper (20 mm), or world files. "
+            "Each is a replication of its own; the report puts them side by side.",
         ),
-    ] = "paper",
+    ] = DEFAULT_WORLDS,
+    robot_lives: Annotated[
+        int,
+        typer.Option(
+            "--lives", help="Lives per individual on the robot (life k starts where the simulator's seed S + k does)."
+        ),
+    ] = 4,
+    pty_lives: Annotated[
+        int,
+        typer.Option(
+            "--pty-lives",
+            help="How many of them (the first) run over a pty in scaled real time; the others on the in-process "
+            "mock's virtual clock.",
+        ),
+    ] = 1,
+    robots_at_once: Annotated[
+        int,
+        typer.Option("--robots-at-once", help="Mock robots served on ptys at once (a thread of this command each)."),
+    ] = 10,
     force: Annotated[bool, typer.Option("--force", help="Replace a replication already in --out.")] = False,
 ) -> None:
     """The paper's replication: evolve, test the best in simulation and on the mock robot, write report.md."""
-    from replication import ReplicationSettings, machine_info, prepare_replication, replicate_report
+    from replication import STAGES, ReplicationSettings, machine_info, prepare_replication, replicate_report
     from replication import replicate as replicate_set
 
     with cli_errors():
@@ -168,7 +191,10 @@ def replicate_command(
             time_scale=time_scale,
             epochs=epochs,
             steps=steps,
-            world=world,
+            worlds=tuple(w.strip() for w in world.split(",") if w.strip()),
+            robot_lives=robot_lives,
+            pty_lives=pty_lives,
+            robots_at_once=robots_at_once,
         )
         out = out if out is not None else _default_out()
         command = " ".join(["khepera"] + [shlex.quote(a) for a in sys.argv[1:]])
@@ -181,9 +207,9 @@ def replicate_command(
             err_console.print(f"[yellow]notice:[/yellow] {escape(notice)}", highlight=False, soft_wrap=True)
         console.print(
             f"replication into {out}/: table sets {', '.join(ts.label for ts in prep.table_sets)}; "
-            f"{replicates} replicates x {generations} generations, seed {seed}; tests {trials} x "
-            f"{epochs} x {steps} steps in simulation, {epochs} x {steps} on the mock robot at "
-            f"{time_scale:g}x",
+            f"worlds {', '.join(settings.worlds)}; {replicates} replicates x {generations} generations, seed {seed}; "
+            f"tests {trials} x {epochs} x {steps} steps in simulation, {robot_lives} x {epochs} x {steps} on the "
+            f"mock robot ({pty_lives} over a pty at {time_scale:g}x, the others on its virtual clock)",
             highlight=False,
             markup=False,
             soft_wrap=True,
@@ -191,10 +217,13 @@ def replicate_command(
         results = []
         try:
             with _Display(console.is_terminal) as display:
-                for ts in prep.table_sets:
-                    results.append(
-                        replicate_set(out, ts, settings, serve_mock, observer=display, command=command, date=started)
-                    )
+                for w in settings.worlds:
+                    for ts in prep.table_sets:
+                        results.append(
+                            replicate_set(
+                                out, ts, settings, serve_mock, world=w, observer=display, command=command, date=started
+                            )
+                        )
         except KeyboardInterrupt:
             raise fail(
                 f"interrupted: motors stopped, gripper open, arm up; what was written so far is kept in {out}/", 130
@@ -208,31 +237,46 @@ def replicate_command(
             total_s=time.monotonic() - t0,
             machine=machine_info(),
         )
-        t = Table(title="replication: means over the replicates (robot: mock ground truth)")
+        stages = Table(title="time per stage (s)")
+        for col in ("table set / world", *STAGES, "total"):
+            stages.add_column(col, justify="right")
+        for r in results:
+            stages.add_row(
+                r.name,
+                *(f"{r.timings[st]:.1f}" if st in r.timings else "-" for st in STAGES),
+                f"{sum(r.timings.values()):.1f}",
+            )
+        console.print(stages)
+        t = Table(title="replication: means over the replicates, objects per life (robot: mock ground truth)")
         for col in (
-            "table set",
-            "outside: sim",
-            "outside: robot",
-            "failed grasps: sim",
-            "failed grasps: robot",
-            "overruns",
+            "table set / world",
+            "in evolution",
+            "sim (fresh)",
+            "robot",
+            "transfer: objects",
+            "transfer: fitness",
+            "floor",
+            "pty overruns",
         ):
             t.add_column(col, justify="right")
+
+        def f(v: Any, digits: int = 2) -> str:
+            return "n/a" if v is None or v != v else f"{v:.{digits}f}"
+
         for r in results:
             ss, rs = r.sim_summary, r.robot_summary()
-            over = sum(int(x.timing.get("overruns", 0)) for x in r.robot)
-            cyc = sum(int(x.timing.get("cycles", 0)) for x in r.robot)
-
-            def f(v: float, pct: bool = False) -> str:
-                return "n/a" if v != v else (f"{v:.1f} %" if pct else f"{v:.2f}")
-
+            o = r.transfer.get("overall") or {}
+            fl = o.get("floor") or {}
+            pt = r.pty_timing()
             t.add_row(
-                r.label,
+                r.name,
+                f(r.evolution_mean()),
                 f(ss["released_outside"][0]),
                 f(rs["released_outside"][0]),
-                f(ss["failed_grasps_pct"][0], True),
-                f(rs["failed_grasps_pct"][0], True),
-                f"{over}/{cyc}",
+                f(o.get("objects_ratio")),
+                f(o.get("fitness_ratio")),
+                f"{f(fl.get('objects'))} ({fl.get('individual', '-')})",
+                f"{pt['overruns']}/{pt['cycles']}",
             )
         console.print(t)
         console.print(f"report: {report} ({time.monotonic() - t0:.0f} s)", highlight=False, markup=False)

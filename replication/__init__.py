@@ -3,7 +3,8 @@ each best individual on the (mock) robot, write the report.
 
 - :mod:`replication.settings`: what a replication runs, its stages, the paper's robot figures;
 - :mod:`replication.prepare`: the table sets, checked and written into ``OUT/<label>/tables/``;
-- :mod:`replication.run`: the orchestration for one table set (:func:`~replication.run.replicate`);
+- :mod:`replication.run`: the orchestration for one table set in one world (:func:`~replication.run.replicate`);
+- :mod:`replication.robot`: the robot stage, every individual for several lives, several mock robots at once;
 - :mod:`replication.markdown`: ``OUT/report.md`` from the results.
 
 ``khepera replicate`` (``make replicate``) is the command; docs/replication.md the method.
@@ -11,10 +12,20 @@ each best individual on the (mock) robot, write the report.
 
 from replication.markdown import machine_info, replicate_report
 from replication.prepare import NamedTables, Preparation, prepare_replication
-from replication.run import NullReplicationObserver, ReplicationObserver, RobotTest, SetResult, replicate
-from replication.settings import PAPER_ROBOT, STAGES, ReplicationError, ReplicationSettings, RobotServer
+from replication.robot import RobotLife, RobotTest
+from replication.run import NullReplicationObserver, ReplicationObserver, SetResult, replicate
+from replication.settings import (
+    DEFAULT_WORLDS,
+    PAPER_ROBOT,
+    STAGES,
+    ReplicationError,
+    ReplicationSettings,
+    RobotServer,
+    world_name,
+)
 
 __all__ = [
+    "DEFAULT_WORLDS",
     "NamedTables",
     "NullReplicationObserver",
     "PAPER_ROBOT",
@@ -23,6 +34,7 @@ __all__ = [
     "ReplicationObserver",
     "ReplicationSettings",
     "RobotServer",
+    "RobotLife",
     "RobotTest",
     "STAGES",
     "SetResult",
@@ -30,4 +42,5 @@ __all__ = [
     "prepare_replication",
     "replicate",
     "replicate_report",
+    "world_name",
 ]

@@ -8,9 +8,18 @@ from typing import Any, Callable, ContextManager, Optional
 from evolve.errors import EvolveError
 from khepera_common.checks import check_number, non_negative_int, positive_int
 
-__all__ = ["ReplicationError", "ReplicationSettings", "RobotServer", "PAPER_ROBOT", "STAGES", "RESULTS_FORMAT"]
+__all__ = [
+    "DEFAULT_WORLDS",
+    "world_name",
+    "ReplicationError",
+    "ReplicationSettings",
+    "RobotServer",
+    "PAPER_ROBOT",
+    "STAGES",
+    "RESULTS_FORMAT",
+]
 
-STAGES: tuple[str, ...] = ("evolution", "simulation test", "robot", "figures")
+STAGES: tuple[str, ...] = ("evolution", "simulation test", "robot: virtual clock", "robot: pty", "figures")
 """The stages of :func:`replicate`, in order (the progress display and the report's timings name them)."""
 
 PAPER_ROBOT: dict[str, Any] = {
@@ -38,8 +47,31 @@ class ReplicationError(EvolveError):
 # ------------------------------------------------------------------------------------------ settings
 
 
+def world_name(world: str) -> str:
+    """The name of a world (a packaged world's name or a world file), which names its folder in the replication.
+
+    Raises:
+        ReplicationError: the world cannot be read (one line).
+    """
+    from evolve.sources import resolve_world
+
+    try:
+        name = str(resolve_world(world).world.name)
+    except EvolveError as exc:
+        raise ReplicationError(f"--world {exc}") from None
+    if not name or "/" in name or name.startswith("."):
+        raise ReplicationError(f"--world {world}: its name {name!r} cannot name a folder")
+    return name
+
+
 def _positive_int(name: str, value: Any, hi: Optional[int] = None) -> None:
     positive_int(f"--{name}", value, hi, error=ReplicationError)
+
+
+DEFAULT_WORLDS: tuple[str, ...] = ("evorobot", "paper")
+"""The worlds a replication runs by default, the replication's default first: ``evorobot`` (the placement of
+Nolfi's own later implementation of the experiment, Evorobot*) and ``paper`` (the paper's "a random position",
+targets 20 mm clear of the walls), side by side in the report."""
 
 
 @dataclass(frozen=True)
@@ -50,15 +82,22 @@ class ReplicationSettings:
         replicates, generations: the evolution (paper: 10 x 300); every other GA setting is the paper's
             default (:class:`~evolve.config.GAConfig`), and so are the fitness weights.
         seed: S, the seed of everything: the run (replicate r: ``SeedSequence(S).spawn(r + 1)[r]``), the
-            simulation test (seeds S .. S + trials - 1), the robot's start positions and the mock robot.
-        workers: evolution worker processes (None: ``min(cores, replicates)``, as ``khepera evolve``).
+            simulation test (seeds S .. S + trials - 1), the robot's start positions (life k: seed S + k) and
+            the mock robot (seed S).
+        workers: evolution worker processes, and the processes of the robot's virtual-clock lives (None:
+            ``min(cores, replicates)``, as ``khepera evolve``).
         trials: lives per individual in the simulation test (figures are per life).
-        time_scale: robot seconds per real second of the mock robot and of the host's 100 ms loop.
+        time_scale: robot seconds per real second of the pty mock robot and of the host's 100 ms loop.
         epochs, steps: one life of the tests, in simulation and on the robot (paper: 5 x 500). The evolution
             keeps the paper's 5 x 500.
-        world: the world evolved in and tested in: a packaged world's name (``paper``, ``evorobot``: the
-            target at least 120 mm from the walls, as in Evorobot*) or a world file; the harness places the
-            robot and the targets on the mock robot by the same world's rules.
+        worlds: the worlds evolved in and tested in, each a replication of its own, the first the default: a
+            packaged world's name (``evorobot``: the target's centre at least 120 mm from the walls, as in
+            Evorobot*; ``paper``: 20 mm) or a world file; the harness places the robot and the targets on the
+            mock robot by the same world's rules.
+        robot_lives: lives per individual on the robot (life k starts where the simulator's seed S + k does).
+        pty_lives: how many of them (the first) run over a pty in scaled real time; the others run on the
+            in-process mock's virtual clock.
+        robots_at_once: pty mock robots served at once (one thread of the host each).
     """
 
     replicates: int = 10
@@ -69,7 +108,10 @@ class ReplicationSettings:
     time_scale: float = 10.0
     epochs: int = 5
     steps: int = 500
-    world: str = "paper"
+    worlds: tuple[str, ...] = DEFAULT_WORLDS
+    robot_lives: int = 4
+    pty_lives: int = 1
+    robots_at_once: int = 10
 
     def __post_init__(self) -> None:
         _positive_int("replicates", self.replicates, 100)
@@ -77,21 +119,41 @@ class ReplicationSettings:
         _positive_int("trials", self.trials)
         _positive_int("epochs", self.epochs)
         _positive_int("steps", self.steps)
+        _positive_int("robot-lives", self.robot_lives, 100)
+        _positive_int("robots-at-once", self.robots_at_once, 100)
+        non_negative_int("--pty-lives", self.pty_lives, error=ReplicationError)
+        if self.pty_lives > self.robot_lives:
+            raise ReplicationError(
+                f"--pty-lives {self.pty_lives}: more than --robot-lives {self.robot_lives} (the pty lives are "
+                "the first of the robot lives)"
+            )
         if self.workers is not None:
             _positive_int("workers", self.workers)
         non_negative_int("--seed", self.seed, error=ReplicationError)
         check_number("--time-scale", self.time_scale, positive=True, error=ReplicationError)
-        from simulator.world import world_path
+        worlds = (self.worlds,) if isinstance(self.worlds, str) else tuple(self.worlds)
+        if not worlds:
+            raise ReplicationError("--world: give at least one world")
+        object.__setattr__(self, "worlds", worlds)
+        names = [world_name(w) for w in worlds]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ReplicationError(f"--world: two worlds named {dup[0]!r} (each world gets a folder by its name)")
 
-        try:
-            world_path(self.world)
-        except ValueError as exc:
-            raise ReplicationError(f"--world {exc}") from None
+    @property
+    def world(self) -> str:
+        """The default world (the first of :attr:`worlds`)."""
+        return self.worlds[0]
 
     @property
     def life_steps(self) -> int:
         """Steps of one test life (the paper's: 2,500)."""
         return self.epochs * self.steps
+
+    @property
+    def robot_seeds(self) -> list[int]:
+        """The placement seeds of the robot's lives, S .. S + robot_lives - 1 (the simulator's of the same lives)."""
+        return list(range(self.seed, self.seed + self.robot_lives))
 
     def worker_count(self) -> int:
         """The evolution's worker processes, by ``khepera evolve``'s rule."""
@@ -102,5 +164,6 @@ class ReplicationSettings:
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
+        d["worlds"] = list(self.worlds)
         d["workers_used"] = self.worker_count()
         return d

@@ -1,8 +1,10 @@
 """`khepera replicate`: a tiny replication through the real command, its files and report checked against the
 logs and a re-run of the simulator; bad inputs; the real set left out; Ctrl-C on the robot.
 
-The tiny replication is run twice: on the embedded default tables alone (``--no-real``; a user's clone), and
-with the real table set from the real Evorobot sweeps beside it (marked ``real_sweeps``).
+The tiny replication is run twice: on the embedded default tables alone (``--no-real``; a user's clone), in both
+worlds (``evorobot``, ``paper``), and with the real table set from the real Evorobot sweeps beside it, in the
+default world (marked ``real_sweeps``). Each individual gets three robot lives: one over a pty, two on the
+in-process mock's virtual clock.
 """
 
 from __future__ import annotations
@@ -38,7 +40,21 @@ KINDS = (
     "wall_contact",
     "target_displaced",
 )
-TINY = ["--replicates", "2", "--generations", "3", "--epochs", "1", "--steps", "60", "--time-scale", "20"]
+TINY = [
+    "--replicates",
+    "2",
+    "--generations",
+    "3",
+    "--epochs",
+    "1",
+    "--steps",
+    "60",
+    "--time-scale",
+    "20",
+    "--lives",
+    "3",
+]
+LIVES = 3
 PNGS = ("fitness.png", "components.png", "released.png", "trajectory-sim.png", "trajectory-robot.png")
 
 
@@ -62,16 +78,21 @@ def khepera(*args, timeout=300):
 
 @pytest.fixture(scope="module", params=["mock", pytest.param("real", marks=pytest.mark.real_sweeps)])
 def tiny(request, tmp_path_factory):
-    """(out, the process, the table sets' labels, the real sweeps or None): the mock set alone, or both sets."""
+    """(out, the process, the runs as (label, world), the real sweeps or None): the mock set alone in both worlds,
+    or both sets in the default world."""
     if os.name != "posix":
         pytest.skip("the mock robot is served on a pty (POSIX)")
     samples = request.getfixturevalue("real_sweeps") if request.param == "real" else None
     out = tmp_path_factory.mktemp("rep") / "out"
-    real = ["--real-samples", samples] if samples is not None else ["--no-real"]
+    real = ["--real-samples", samples, "--world", "evorobot"] if samples is not None else ["--no-real"]
     proc = khepera("replicate", "--out", out, *real, *TINY)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    labels = ("mock", "real") if samples is not None else ("mock",)
-    return out, proc, labels, samples
+    runs = (
+        (("mock", "evorobot"), ("real", "evorobot"))
+        if samples is not None
+        else (("mock", "evorobot"), ("mock", "paper"))
+    )
+    return out, proc, runs, samples
 
 
 def _number(cell: str) -> float:
@@ -81,9 +102,9 @@ def _number(cell: str) -> float:
     return float(cell.split()[0])
 
 
-def report_rows(report: str, label: str, heading: str) -> dict[str, list[str]]:
+def report_rows(report: str, label: str, world: str, heading: str) -> dict[str, list[str]]:
     """The rows of one table of a set's section: first cell -> the other cells."""
-    section = report.split(f"## Table set `{label}`", 1)[1].split("\n## ", 1)[0]
+    section = report.split(f"## Table set `{label}`, world `{world}`", 1)[1].split("\n## ", 1)[0]
     table = section.split(heading, 1)[1]
     rows = {}
     for line in table.splitlines():
@@ -112,85 +133,159 @@ def same(a: float, b: float, tol: float) -> bool:
     return (math.isnan(a) and math.isnan(b)) or abs(a - b) <= tol
 
 
+def _truth_counts(log: Path) -> Counter:
+    """Ground-truth events counted here from a cycle log's truth_events column."""
+    return Counter(k for row in read_cycle_log(log) for k in row["truth_events"].split(";") if k)
+
+
+def _world(name: str):
+    from simulator.world import load_world
+
+    return load_world(name)
+
+
 @pytest.mark.pty
 def test_the_tiny_replication_writes_every_file(tiny):
-    out, proc, labels, _ = tiny
+    out, proc, runs, _ = tiny
     assert (out / "report.md").is_file()
-    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == sorted(labels)
-    for label in labels:
-        d = out / label
+    labels = sorted({label for label, _ in runs})
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == labels
+    for label, world in runs:
         for f in ("wall.csv", "target.csv", "motor.csv"):
-            assert (d / "tables" / f).is_file()
-        assert json.loads((d / "run" / "run.json").read_text())["replicates"] == 2
+            assert (out / label / "tables" / f).is_file()
+        d = out / label / world
+        manifest = json.loads((d / "run" / "run.json").read_text())
+        assert manifest["replicates"] == 2 and manifest["world"]["name"] == world
         for r in (0, 1):
             assert (d / "run" / f"rep{r:02d}" / "best.json").is_file()
             assert len((d / "run" / f"rep{r:02d}" / "stats.csv").read_text().splitlines()) == 1 + 3
-            summary = json.loads((d / "download" / f"rep{r:02d}" / "run.json").read_text())
-            assert summary["status"] == "completed" and summary["steps_done"] == 60
-            assert summary["placement"] == "supervisor" and summary["ground_truth"] == "mock supervisor"
-            assert summary["time_scale"] == 20.0
+            for k in range(LIVES):
+                summary = json.loads((d / "download" / f"rep{r:02d}" / f"life{k}.json").read_text())
+                assert summary["status"] == "completed" and summary["steps_done"] == 60
+                assert summary["placement"] == "supervisor" and summary["ground_truth"] == "mock supervisor"
+                assert summary["config"]["seed"] == k and summary["world"] == world
+                assert summary["replication"]["clock"] == ("pty" if k == 0 else "virtual")
+                assert summary["time_scale"] == (20.0 if k == 0 else None)
+                assert summary["clock"] == ("SystemClock" if k == 0 else "VirtualClock")
         for png in PNGS:
             assert (d / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         results = json.loads((d / "results.json").read_text())
-        assert results["label"] == label and len(results["robot"]["runs"]) == 2
-    assert "report:" in proc.stdout
+        assert results["label"] == label and results["world"]["name"] == world
+        assert len(results["robot"]["individuals"]) == 2
+        assert [len(i["lives"]) for i in results["robot"]["individuals"]] == [LIVES, LIVES]
+    assert "report:" in proc.stdout and "time per stage" in proc.stdout
 
 
 @pytest.mark.pty
 def test_the_report_holds_what_the_logs_and_the_simulator_say(tiny):
-    from simulator import Simulator, World, load_tables
+    from simulator import Simulator, load_tables
 
-    out, _, labels, _ = tiny
+    out, _, runs, _ = tiny
     report = (out / "report.md").read_text()
-    for label in labels:
-        rows = report_rows(report, label, "### Simulation and robot, per replicate")
+    for label, world in runs:
+        d = out / label / world
+        rows = report_rows(report, label, world, "### Simulation and robot, per replicate")
         tables = load_tables(out / label / "tables")
-        sim = Simulator(tables, World.paper(), n_robots=1)
+        sim = Simulator(tables, _world(world), n_robots=1)
         robot_all, sim_all = [], []
         for r in (0, 1):
             cells = rows[f"rep{r:02d}"]
-            # the robot: counted here from the cycle log's ground-truth column
-            counts = Counter(
-                k
-                for row in read_cycle_log(out / label / "download" / f"rep{r:02d}" / "run.csv")
-                for k in row["truth_events"].split(";")
-                if k
-            )
-            robot = metrics({k: counts[k] for k in KINDS})
-            # the simulation: the genome re-run here, 4 lives with seeds 0..3, all on stream 0
-            weights = json.loads((out / label / "run" / f"rep{r:02d}" / "best.json").read_text())["weights"]
+            best = json.loads((d / "run" / f"rep{r:02d}" / "best.json").read_text())
+            # in evolution: the best's own life, as its provenance records it
+            assert int(cells[0]) == best["provenance"]["events"]["release_outside"]
+            # the robot: counted here from the cycle logs' ground-truth column, the mean over the lives
             total = Counter()
+            for k in range(LIVES):
+                total.update(_truth_counts(d / "download" / f"rep{r:02d}" / f"life{k}.csv"))
+            robot = metrics({k: total[k] / LIVES for k in KINDS})
+            # the simulation: the genome re-run here, 4 lives with seeds 0..3, all on stream 0
+            simulated_total = Counter()
             for seed in range(4):
-                res = sim.evaluate(np.array([weights]), epochs=1, steps=60, seed=seed, stream_ids=[0])
-                total.update({k: int(v[0]) for k, v in res.totals().items()})
-            simulated = metrics({k: total[k] / 4 for k in KINDS})
+                res = sim.evaluate(np.array([best["weights"]]), epochs=1, steps=60, seed=seed, stream_ids=[0])
+                simulated_total.update({k: int(v[0]) for k, v in res.totals().items()})
+            simulated = metrics({k: simulated_total[k] / 4 for k in KINDS})
             for j in range(5):
-                assert same(_number(cells[2 * j]), simulated[j], 0.051), (label, r, j, cells, simulated)
-                assert same(_number(cells[2 * j + 1]), robot[j], 0.051), (label, r, j, cells, robot)
+                assert same(_number(cells[1 + 2 * j]), simulated[j], 0.051), (label, world, r, j, cells, simulated)
+                assert same(_number(cells[2 + 2 * j]), robot[j], 0.051), (label, world, r, j, cells, robot)
             robot_all.append(robot)
             sim_all.append(simulated)
         mean = rows["**mean**"]
         for j in (0, 3, 4):  # counts: the mean over the two replicates
-            assert _number(mean[2 * j]) == pytest.approx(np.mean([s[j] for s in sim_all]), abs=0.006)
-            assert _number(mean[2 * j + 1]) == pytest.approx(np.mean([s[j] for s in robot_all]), abs=0.006)
-        assert "paper" in rows and rows["paper"][0] == "6.60" and rows["paper"][1].startswith("best 6")
-        # the judge's figures and the loop's overruns, beside
-        judge = report_rows(report, label, "### On the robot: the harness judge")
+            assert _number(mean[1 + 2 * j]) == pytest.approx(np.mean([s[j] for s in sim_all]), abs=0.006)
+            assert _number(mean[2 + 2 * j]) == pytest.approx(np.mean([s[j] for s in robot_all]), abs=0.006)
+        assert "paper" in rows and rows["paper"][1] == "6.60" and rows["paper"][2].startswith("best 6")
+        # the judge's figures and the pty loop's overruns, beside
+        judge = report_rows(report, label, world, "### On the robot: the harness judge")
         for r in (0, 1):
-            s = json.loads((out / label / "download" / f"rep{r:02d}" / "run.json").read_text())
+            lives = [json.loads((d / "download" / f"rep{r:02d}" / f"life{k}.json").read_text()) for k in range(LIVES)]
             cells = judge[f"rep{r:02d}"]
-            assert cells[0] == "completed"
-            assert _number(cells[1]) == s["judge_events"]["release_outside"]
-            assert cells[-2] == f"{s['timing']['overruns']} / 60"
-    if labels == ("mock",):
-        assert "## The table sets side by side" not in report
-        return
-    # both sets side by side, with the paper's figures
-    final = report.split("## The table sets side by side", 1)[1]
-    assert "| | mock: sim | mock: robot | real: sim | real: robot | paper: sim | paper: robot |" in final.replace(
-        "|  |", "| |"
-    )
-    assert "| objects released outside |" in final
+            assert cells[0] == f"{LIVES}/{LIVES}"
+            assert _number(cells[1]) == pytest.approx(
+                np.mean([x["judge_events"]["release_outside"] for x in lives]), abs=0.006
+            )
+            assert cells[-2] == f"{lives[0]['timing']['overruns']} / 60"
+    # the worlds and sets side by side, with the paper's figures
+    final = report.split("## The placements side by side", 1)[1].split("\n## ", 1)[0]
+    for label, world in runs:
+        assert f"| {label} / {world}" in final
+    assert f"| {runs[0][0]} / evorobot (default) |" in final and "| paper | 6.6" in final
+
+
+@pytest.mark.pty
+def test_the_transfer_is_each_robot_life_against_the_simulated_life_with_its_seed(tiny):
+    from harness.compare import ratio
+    from harness.genome import load_harness_genome
+    from harness.scoring import observable, score_result
+    from simulator import Simulator, load_tables
+
+    out, _, runs, _ = tiny
+    for label, world in runs:
+        d = out / label / world
+        results = json.loads((d / "results.json").read_text())
+        tr = results["transfer"]
+        sim = Simulator(load_tables(out / label / "tables"), _world(world), n_robots=1)
+        robot_means, sim_means = [], []
+        for r in (0, 1):
+            g = load_harness_genome(d / "run" / f"rep{r:02d}" / "best.json")
+            per = tr["individuals"][f"rep{r:02d}"]
+            assert per["seeds"] == list(range(LIVES))
+            robot_obj, sim_obj, sim_fit = [], [], []
+            for k in range(LIVES):
+                summary = json.loads((d / "download" / f"rep{r:02d}" / f"life{k}.json").read_text())
+                robot_obj.append(_truth_counts(d / "download" / f"rep{r:02d}" / f"life{k}.csv")["release_outside"])
+                # the simulated life with the same seed: every epoch starts where the robot's did
+                res = sim.evaluate(g.weights[None, :], epochs=1, steps=60, seed=k, stream_ids=[0])
+                sim_obj.append(int(res.totals()["release_outside"][0]))
+                sim_fit.append(score_result(observable(res), g.provenance)["value"])
+                start = summary["per_epoch"][0]["start"]
+                sim.reset(seed=k, epoch=0)
+                state = sim.state(0)
+                assert (start["x"], start["y"]) == (round(state["x"], 2), round(state["y"], 2))
+                assert per["per_life"][k]["robot_fitness"] == summary["fitness"]["truth"]["value"]
+            assert [p["robot_objects"] for p in per["per_life"]] == robot_obj
+            assert [p["sim_objects"] for p in per["per_life"]] == sim_obj
+            assert per["sim"]["fitness"] == pytest.approx(np.mean(sim_fit))
+            assert per["objects_ratio"] == ratio(np.mean(robot_obj), np.mean(sim_obj))
+            robot_means.append(np.mean(robot_obj))
+            sim_means.append(np.mean(sim_obj))
+        overall = tr["overall"]
+        assert overall["objects_ratio"] == ratio(np.mean(robot_means), np.mean(sim_means))
+        assert overall["floor"]["objects"] == min(robot_means)
+        assert overall["floor"]["individual"] == f"rep{int(np.argmin(robot_means)):02d}"
+        # the simulation test's lives are fresh: no evaluation seed of the run is a test seed
+        used = {
+            int(row["evaluation_seed"])
+            for r in (0, 1)
+            for row in read_csv_rows(d / "run" / f"rep{r:02d}" / "stats.csv")
+        }
+        assert results["simulation"]["fresh"]["fresh"] is True and not used & {0, 1, 2, 3}
+
+
+def read_csv_rows(path: Path) -> list[dict[str, str]]:
+    import csv
+
+    with open(path, newline="", encoding="utf-8") as f:
+        return list(csv.DictReader(f))
 
 
 @pytest.mark.pty
@@ -198,15 +293,18 @@ def test_the_report_says_how_it_was_made_and_the_real_set_takes_the_mock_motor_t
     from calibration.sam import import_sam
     from calibration.tables import load_ir_table
 
-    out, _, labels, samples = tiny
+    out, _, runs, samples = tiny
     report = (out / "report.md").read_text()
     assert "khepera replicate --out" in report and "--generations 3" in report
     assert re.search(r"machine: \d+ cores", report)
     assert "seed S = 0" in report and "time scale 20" in report
-    for label in labels:
-        sha = json.loads((out / label / "run" / "run.json").read_text())["tables"]["sha256"]
+    assert "3 lives of 1 x 60 steps of 100 ms per individual" in report and "1 over a pty" in report
+    for label, world in runs:
+        sha = json.loads((out / label / world / "run" / "run.json").read_text())["tables"]["sha256"]
         assert f"`{label}` sha256 `{sha}`" in report
-    assert re.search(r"\| mock \| \d+\.\d \| \d+\.\d \| \d+\.\d \| \d+\.\d \| \d+\.\d \|", report)
+        stages = r" \| ".join([r"\d+\.\d"] * 6)
+        assert re.search(rf"\| {label}/{world} \| {stages} \|", report)
+    assert re.search(r"over the pty at time scale 20: \d+ of 240 cycles overran", report.replace(",", ""))
     if samples is None:
         assert "embedded default tables" in report and "motor.sam" not in report
         return
@@ -222,17 +320,18 @@ def test_the_report_says_how_it_was_made_and_the_real_set_takes_the_mock_motor_t
 
 @pytest.mark.pty
 def test_the_robot_logs_carry_the_true_pose_inside_the_arena(tiny):
-    out, _, labels, _ = tiny
-    for label in labels:
+    out, _, runs, _ = tiny
+    for label, world in runs:
         for r in (0, 1):
-            log = out / label / "download" / f"rep{r:02d}" / "run.csv"
-            assert log.read_text().splitlines()[0].endswith(",".join(POSE_COLUMNS))
-            rows = [row for row in read_cycle_log(log) if row["phase"] not in ("prepare", "end", "placement")]
-            assert len(rows) == 60
-            xy = np.array([[float(row["true_x"]), float(row["true_y"])] for row in rows])
-            heading = np.array([float(row["true_heading"]) for row in rows])
-            assert np.all((xy[:, 0] > 0) & (xy[:, 0] < 600) & (xy[:, 1] > 0) & (xy[:, 1] < 350))
-            assert np.all((heading >= 0) & (heading < 360))
+            for k in range(LIVES):
+                log = out / label / world / "download" / f"rep{r:02d}" / f"life{k}.csv"
+                assert set(POSE_COLUMNS) <= set(log.read_text().splitlines()[0].split(","))
+                rows = [row for row in read_cycle_log(log) if row["phase"] not in ("prepare", "end", "placement")]
+                assert len(rows) == 60
+                xy = np.array([[float(row["true_x"]), float(row["true_y"])] for row in rows])
+                heading = np.array([float(row["true_heading"]) for row in rows])
+                assert np.all((xy[:, 0] > 0) & (xy[:, 0] < 600) & (xy[:, 1] > 0) & (xy[:, 1] < 350))
+                assert np.all((heading >= 0) & (heading < 360))
 
 
 # ------------------------------------------------------------------------------------------ bad inputs
@@ -384,6 +483,10 @@ def test_ctrl_c_on_the_robot_exits_130_with_the_motors_stopped(tmp_path):
             "3000",
             "--time-scale",
             "10",
+            "--world",
+            "evorobot",
+            "--lives",
+            "1",
         ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -391,7 +494,7 @@ def test_ctrl_c_on_the_robot_exits_130_with_the_motors_stopped(tmp_path):
         env=_env(),
         cwd=REPO,
     )
-    log = out / "mock" / "download" / "rep00" / "run.csv"
+    log = out / "mock" / "evorobot" / "download" / "rep00" / "life0.csv"
     deadline = time.monotonic() + 60
     try:
         while time.monotonic() < deadline:
@@ -419,15 +522,16 @@ def test_ctrl_c_on_the_robot_exits_130_with_the_motors_stopped(tmp_path):
 
 @pytest.mark.pty
 def test_the_replication_files_name_no_folder_of_this_machine(tiny):
-    out, _, labels, samples = tiny
+    out, _, runs, samples = tiny
     machine = [str(out), str(out.resolve()), str(REPO)] + ([str(Path(samples).resolve().parent)] if samples else [])
-    for f in ["report.md", *(f"{lb}/{n}" for lb in labels for n in ("results.json", "sim_test.json"))]:
+    files = ["report.md", *(f"{lb}/{w}/{n}" for lb, w in runs for n in ("results.json", "sim_test.json"))]
+    for f in files:
         text = (out / f).read_text(encoding="utf-8")
         assert not [m for m in machine if m in text], f
-    results = json.loads((out / "mock" / "results.json").read_text())
+    results = json.loads((out / "mock" / "evorobot" / "results.json").read_text())
     genome = results["evolution"][0]["genome"]
-    assert genome == "mock/run/rep00/best.json" and (out / genome).is_file()
-    assert (out / results["robot"]["runs"][0]["log"]).is_file()
+    assert genome == "mock/evorobot/run/rep00/best.json" and (out / genome).is_file()
+    assert (out / results["robot"]["individuals"][0]["lives"][0]["log"]).is_file()
 
 
 def test_relative_paths_rewrites_only_paths_inside_the_folder(tmp_path):
