@@ -200,6 +200,7 @@ def replicate_command(
         command = " ".join(["khepera"] + [shlex.quote(a) for a in sys.argv[1:]])
         started = _dt.datetime.now().astimezone().isoformat(timespec="seconds")
         t0 = time.monotonic()
+        load_start = machine_info()["load_average"]
         prep = prepare_replication(out, tables=tables, real_samples=real_samples, no_real=no_real, force=force)
         for ts in prep.table_sets:
             say_table_warnings(ts.source.tables)
@@ -235,7 +236,7 @@ def replicate_command(
             started=started,
             notices=prep.notices,
             total_s=time.monotonic() - t0,
-            machine=machine_info(),
+            machine={**machine_info(), "load_average_start": load_start},
         )
         stages = Table(title="time per stage (s)")
         for col in ("table set / world", *STAGES, "total"):

@@ -52,7 +52,25 @@ def machine_info() -> dict[str, Any]:
         "processor": platform.processor() or platform.machine(),
         "python": sys.version.split()[0],
         "toolkit": f"khepera-hil {__version__}",
+        "load_average": _load(),
     }
+
+
+def _load() -> Optional[list[float]]:
+    """The load average over 1, 5 and 15 minutes (other work on the machine), None where unknown."""
+    try:
+        return [round(v, 2) for v in os.getloadavg()]
+    except (AttributeError, OSError):  # pragma: no cover - not on this platform
+        return None
+
+
+def _load_text(m: Mapping[str, Any]) -> str:
+    parts = []
+    for key, when in (("load_average_start", "at the start"), ("load_average", "at the end")):
+        v = m.get(key)
+        if v:
+            parts.append(f"{when} {', '.join(f'{x:g}' for x in v)}")
+    return f"; load average (1, 5, 15 min: other work on the machine) {' and '.join(parts)}" if parts else ""
 
 
 def _f(v: Optional[float], digits: int = 2, pct: bool = False) -> str:
@@ -396,7 +414,7 @@ def replicate_report(
         f"- command: `{portable_command(command, out) or 'khepera replicate'}`",
         f"- started: {started or '-'}" + (f"; total {total_s:.1f} s" if total_s is not None else ""),
         f"- machine: {m.get('cores')} cores usable ({m.get('cpu_count')} CPUs), {m.get('platform')}, "
-        f"{m.get('processor')}, Python {m.get('python')}, {m.get('toolkit')}",
+        f"{m.get('processor')}, Python {m.get('python')}, {m.get('toolkit')}" + _load_text(m),
         f"- seed S = {s.seed}: evolution replicate r uses `SeedSequence({s.seed}).spawn(r + 1)[r]`; simulation "
         f"test seeds {s.seed}..{s.seed + s.trials - 1}; robot life k placement seed {s.seed} + k (its epochs start "
         f"where the simulator's life with that seed starts them) and mock robot seed {s.seed} (the same robot in "

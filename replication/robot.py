@@ -51,6 +51,8 @@ class LifeTask:
     steps: int
     clock: str  # "pty" or "virtual"
     label: str = ""
+    tables: str = ""  # a table folder instead of the genome's own (its run's); "" for the genome's
+    world: str = ""  # a world (name or file) instead of the genome's; "" for the genome's
 
 
 @dataclass(frozen=True)
@@ -181,8 +183,8 @@ def _run_life(task: LifeTask, robot: Any, observer: Any = None, context: Optiona
     from harness.setup import tables_for_genome, world_for_genome
 
     g = load_harness_genome(task.genome)
-    tables, tables_note = tables_for_genome(g, None)  # the run's (run.json), checked by sha256
-    world, world_note = world_for_genome(g, None)
+    tables, tables_note = tables_for_genome(g, task.tables or None)  # default: the run's (run.json), by sha256
+    world, world_note = world_for_genome(g, task.world or None)
     config = DownloadConfig(epochs=task.epochs, steps=task.steps, seed=task.seed, judge="sensors")
     if robot.gripper is None:
         raise ReplicationError(f"{robot.name}: the robot has no gripper turret; the controller needs it")
@@ -344,9 +346,15 @@ def _pty_life(task: LifeTask, serve_robot: RobotServer, time_scale: float, progr
 
 
 def life_tasks(
-    directory: Path, genomes: Sequence[Path], settings: ReplicationSettings, label: str = ""
+    directory: Path,
+    genomes: Sequence[Path],
+    settings: ReplicationSettings,
+    label: str = "",
+    tables: str = "",
+    world: str = "",
 ) -> list[LifeTask]:
-    """Every life of every individual: life k has placement seed S + k; the first ``pty_lives`` are pty lives."""
+    """Every life of every individual: life k has placement seed S + k; the first ``pty_lives`` are pty lives.
+    ``tables``, ``world``: instead of the genome's own (see :class:`LifeTask`)."""
     s = settings
     tasks = []
     for r, genome in enumerate(genomes):
@@ -364,6 +372,8 @@ def life_tasks(
                     steps=s.steps,
                     clock="pty" if k < s.pty_lives else "virtual",
                     label=label,
+                    tables=tables,
+                    world=world,
                 )
             )
     return tasks
@@ -381,19 +391,23 @@ def run_lives(
     stage_virtual: str,
     stage_pty: str,
     timings: dict[str, float],
-    stage: Callable[..., Any],
+    stage: Optional[Callable[..., Any]] = None,
+    tables: str = "",
+    world: str = "",
 ) -> list[RobotTest]:
     """Run every life of every individual: the virtual-clock lives first (``settings.worker_count()`` processes),
     then the pty lives (``settings.robots_at_once`` robots at once); returns one :class:`RobotTest` per genome.
 
-    ``stage(observer, label, name, total, timings)`` is the caller's stage context (progress and timing).
+    ``stage(observer, label, name, total, timings)`` is the caller's stage context (progress and timing);
+    ``tables``, ``world``: instead of each genome's own (:class:`LifeTask`).
 
     Raises:
         KeyboardInterrupt: Ctrl-C; every pty run under way was stopped first (motors stopped, gripper open, arm
             up) and its log and summary are kept.
     """
     s = settings
-    tasks = life_tasks(directory, genomes, s, label)
+    stage = stage if stage is not None else timed_stage
+    tasks = life_tasks(directory, genomes, s, label, tables, world)
     virtual = [t for t in tasks if t.clock == "virtual"]
     pty = [t for t in tasks if t.clock == "pty"]
     lives: dict[tuple[int, int], RobotLife] = {}
@@ -452,6 +466,17 @@ def run_lives(
             if not x.complete:
                 observer.warn(f"{label} rep{t.replicate:02d} life {x.life} ({x.clock}): {x.status}: {x.message}")
     return out
+
+
+@contextlib.contextmanager
+def timed_stage(observer: Any, label: str, stage: str, total: int, timings: dict[str, float]) -> Any:
+    """A stage for :func:`run_lives`: tells ``observer`` it started and ended, and records its seconds."""
+    observer.stage_started(label, stage, total)
+    t0 = time.monotonic()
+    info = {"detail": ""}
+    yield info
+    timings[stage] = round(time.monotonic() - t0, 3)
+    observer.stage_done(label, stage, timings[stage], info["detail"])
 
 
 def _as_done(futures: dict[Future, LifeTask]) -> Any:

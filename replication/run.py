@@ -36,13 +36,11 @@ the harness judge's (what a real robot's sensors would tell) are given beside.
 
 from __future__ import annotations
 
-import contextlib
 import datetime as _dt
 import math
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterator, Mapping, Optional, Protocol
+from typing import Any, Mapping, Optional, Protocol
 
 import numpy as np
 
@@ -50,7 +48,7 @@ from evolve.report import METRICS, ReplicateTest, paper_test, plot_curves, summa
 from evolve.run import read_stats
 from khepera_common.files import PathLike, atomic_write_json, ensure_dir
 from replication.prepare import NamedTables
-from replication.robot import RobotLife, RobotTest, run_lives
+from replication.robot import RobotLife, RobotTest, run_lives, timed_stage
 from replication.settings import RESULTS_FORMAT, ReplicationError, ReplicationSettings, RobotServer
 
 __all__ = [
@@ -230,16 +228,7 @@ def _metrics(t: ReplicateTest) -> dict[str, Optional[float]]:
 # ------------------------------------------------------------------------------------------ the stages
 
 
-@contextlib.contextmanager
-def _stage(
-    observer: ReplicationObserver, label: str, stage: str, total: int, timings: dict[str, float]
-) -> Iterator[dict[str, str]]:
-    observer.stage_started(label, stage, total)
-    t0 = time.monotonic()
-    info = {"detail": ""}
-    yield info
-    timings[stage] = round(time.monotonic() - t0, 3)
-    observer.stage_done(label, stage, timings[stage], info["detail"])
+_stage = timed_stage
 
 
 def _evolve(
