@@ -5,7 +5,8 @@ Prints one figure a line, as ``name: value unit``. Each figure is the best of ``
 (which also loads numba's compilation cache, or compiles once). "driving" controllers have their pick-up
 and release biases lowered by 10, so that almost every step is a full sensing + motor step rather than a
 (cheaper) procedure step. The last figures run other controllers (simulator.network): a 5-4-4 network
-(the paper's inputs and outputs, 4 logistic hidden units) and the same with an Elman context, noise on.
+(the paper's inputs and outputs, 4 logistic hidden units) and the same with an Elman context, noise on,
+random and driving.
 """
 
 from __future__ import annotations
@@ -96,11 +97,14 @@ def main() -> None:
     ):
         sim = Simulator(tables, World.paper(), architecture=arch)
         w = np.random.default_rng(12345).uniform(-5.0, 5.0, (args.robots, arch.n_parameters))
+        drive = w.copy()
+        drive[:, -2:] -= 10.0  # the pick-up and release biases (the last two parameters)
         sim.evaluate(w[:2], epochs=1, steps=10, seed=0)  # compile or load
         name = "1 thread" if cores == 1 else f"{cores} threads"
-        r, busy = rate(sim, w, cores, args.repeats)
-        print(f"simulator, {name}, noise on, {label} ({arch.n_parameters} parameters): {r:.3g} robot-steps/s")
-        print(f"simulator, {label}, share of steps inside pick-up/release procedures: {100 * busy:.0f} %")
+        for kind, ws in (("", w), (", driving controllers", drive)):
+            r, busy = rate(sim, ws, cores, args.repeats)
+            print(f"simulator, {name}, noise on, {label} ({arch.n_parameters} parameters){kind}: {r:.3g} robot-steps/s")
+            print(f"simulator, {label}{kind}, share of steps inside pick-up/release procedures: {100 * busy:.0f} %")
 
 
 if __name__ == "__main__":
