@@ -61,18 +61,12 @@ def _simulator(tables: Any, world_json: str, architecture: Any = None) -> Any:
         if len(_SIMS) > 8:
             _SIMS.clear()
         world = World.from_dict(json.loads(world_json), where="run world")
-        if architecture is None or _is_paper(architecture):  # the simulator's default
+        if architecture is None:  # the simulator's default, the paper's perceptron
             sim = Simulator(tables, world, n_robots=1)
         else:
             sim = Simulator(tables, world, n_robots=1, architecture=architecture)
         _SIMS[key] = sim
     return sim
-
-
-def _is_paper(architecture: Any) -> bool:
-    from simulator.network import PAPER
-
-    return architecture == PAPER
 
 
 def evaluate_population(

@@ -3,8 +3,11 @@
 Section 5 of the paper tests "the best individual of the last generation" of each of the 10 runs for
 one life of 5 epochs x 500 steps and reports, on average: 6.6 objects released outside the arena, 2 %
 failed grasps, 10 % releases inside the arena, no wall grasps, crashes very infrequent. :func:`paper_test`
-runs the same test in the simulator (on the run's own tables and world, checked by sha256), and
+runs the same test in the simulator (on the run's own tables, world and network, checked by sha256), and
 :func:`write_report` writes the curves (PNG) and the table (Markdown) beside each other.
+
+:func:`compare_runs` puts several runs (of different optimizers, controllers or experiments) on one plot and one
+table, each labelled by its experiment (``optimizer, network``) and folder, with the same fresh test for all.
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ from typing import Optional, Sequence, Union
 import numpy as np
 
 from evolve.errors import EvolveError
-from evolve.fitness import COMPONENTS
+from evolve.fitness import COMPONENTS, fitness_of
 from evolve.genome import Genome, load_genome
 from evolve.run import Run, read_stats
 from khepera_common.checks import positive_int
@@ -33,6 +36,9 @@ __all__ = [
     "write_report",
     "markdown_table",
     "plot_curves",
+    "compare_runs",
+    "Comparison",
+    "RunSummary",
 ]
 
 PathLike = Union[str, Path]
@@ -64,6 +70,8 @@ class ReplicateTest:
     generation: int
     fitness: float
     events: dict[str, float]
+    test_fitness: float = math.nan
+    """The fitness on the test's lives (the run's fitness formula), averaged over them; NaN if not computed."""
 
     def metric(self, key: str) -> float:
         """One of :data:`METRICS` (NaN for a ratio with nothing to divide)."""
@@ -92,15 +100,24 @@ def paper_test(
     from simulator import Simulator
 
     trials = positive_int("trials", trials, error=EvolveError)
-    sim = Simulator(run.spec.tables.tables, run.spec.world.world, n_robots=1)
+    spec = run.spec
+    for g in genomes:
+        if g.architecture != spec.architecture:
+            raise EvolveError(
+                f"a genome of a {g.architecture.describe()} in a run of a {spec.architecture.describe()} "
+                f"(replicate {g.provenance.get('replicate', '?')})"
+            )
+    sim = Simulator(spec.tables.tables, spec.world.world, n_robots=1, architecture=spec.architecture)
     weights = np.stack([g.weights for g in genomes])
     totals: dict[str, np.ndarray] = {}
+    fitness = np.zeros(len(genomes))
     for t in range(trials):
         res = sim.evaluate(
             weights, epochs=epochs, steps=steps, seed=seed + t, stream_ids=np.zeros(len(genomes), dtype=np.int64)
         )
         for k, v in res.totals().items():
             totals[k] = totals.get(k, 0.0) + v.astype(np.float64)
+        fitness += fitness_of(res, spec.fitness_kind, spec.fitness).total
     out = []
     for i, g in enumerate(genomes):
         prov = g.provenance
@@ -110,6 +127,7 @@ def paper_test(
                 generation=int(prov.get("generation", -1)),
                 fitness=float(prov.get("fitness", math.nan)),
                 events={k: float(v[i]) / trials for k, v in totals.items()},
+                test_fitness=float(fitness[i]) / trials,
             )
         )
     return out
@@ -307,3 +325,152 @@ def write_report(
     md += [f"![{p.stem}]({p.name})" for p in figures]
     path = atomic_write_text(out / "report.md", "\n".join(md) + "\n", error=EvolveError)
     return Report(tests=tests, summary=summary, markdown=path, figures=figures, unfinished=unfinished)
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """One run of a comparison: its label, its replicates' curves and the fresh test of their best."""
+
+    directory: Path
+    label: str
+    run: Run
+    stats: list[dict[str, np.ndarray]]
+    tests: list[ReplicateTest]
+    summary: dict[str, tuple[float, float, float]]
+
+    @property
+    def test_fitness(self) -> tuple[float, float, float]:
+        """(mean, min, max) of the fresh test's fitness over the replicates."""
+        vals = np.array([t.test_fitness for t in self.tests], dtype=float)
+        return float(vals.mean()), float(vals.min()), float(vals.max())
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """What :func:`compare_runs` produced."""
+
+    runs: list[RunSummary]
+    markdown: Path
+    figures: list[Path]
+
+
+def _run_summary(
+    run_dir: PathLike, tables: Optional[PathLike], seed: int, epochs: int, steps: int, trials: int
+) -> RunSummary:
+    run = Run.open(run_dir, tables=tables)
+    stats, genomes = [], []
+    for r in range(run.spec.replicates):
+        folder = run.replicate_dir(r)
+        if not (folder / "best.json").exists():
+            raise EvolveError(f"{folder}: no best.json yet (the replicate has not finished a generation)")
+        stats.append(read_stats(folder / "stats.csv"))
+        genomes.append(load_genome(folder / "best.json"))
+    tests = paper_test(run, genomes, seed=seed, epochs=epochs, steps=steps, trials=trials)
+    name = run.spec.name or Path(run_dir).name
+    label = f"{run.spec.label} ({name})"
+    return RunSummary(Path(run_dir), label, run, stats, tests, summarise(tests))
+
+
+def _plot_comparison(runs: Sequence[RunSummary], out: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    written = []
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for name, column, ylabel, title in (
+        ("comparison_fitness.png", "best", "fitness of the best individual", "Best fitness (mean over replicates)"),
+        (
+            "comparison_released.png",
+            "best_count_release_outside",
+            "objects released outside (best, its own life)",
+            "Objects released outside during evolution (mean over replicates)",
+        ),
+    ):
+        fig, ax = plt.subplots(figsize=(8, 4.5))
+        for k, rs in enumerate(runs):
+            n = min(len(s["generation"]) for s in rs.stats)
+            if not n:
+                continue
+            values = np.stack([s[column][:n] for s in rs.stats]).astype(float)
+            colour = colours[k % len(colours)]
+            ax.plot(np.arange(n), values.mean(axis=0), color=colour, lw=2, label=rs.label)
+            if len(rs.stats) > 1:
+                ax.fill_between(np.arange(n), values.min(axis=0), values.max(axis=0), color=colour, alpha=0.12)
+        ax.set_xlabel("generation")
+        ax.set_ylabel(ylabel)
+        ax.set_title(title + "; shaded: the replicates' range")
+        ax.legend(loc="upper left", fontsize="small")
+        fig.tight_layout()
+        path = out / name
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+def comparison_table(runs: Sequence[RunSummary], *, epochs: int, steps: int, trials: int) -> str:
+    """One row per run: the experiment's label, replicates x generations, evaluations, the fresh test."""
+    head = ["run", "replicates x generations", "evaluations per generation", "fresh-test fitness (range)"]
+    head += [label for _, label in METRICS]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for rs in runs:
+        spec = rs.run.spec
+        done = min(len(s["generation"]) for s in rs.stats)
+        mean, lo, hi = rs.test_fitness
+        cells = [rs.label, f"{spec.replicates} x {done}", str(spec.population), f"{mean:.3f} ({lo:.3f} - {hi:.3f})"]
+        cells += [
+            f"{_num(rs.summary[k][0], k.endswith('pct'))} ({_num(rs.summary[k][1])} - {_num(rs.summary[k][2])})"
+            for k, _ in METRICS
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    return (
+        "\n".join(lines)
+        + f"\n\nThe best individual of each replicate's last generation, {trials} fresh "
+        + f"{'life' if trials == 1 else 'lives'} of {epochs} epochs x {steps} steps (the same starting positions "
+        + "for every run and replicate); mean over the replicates, their range in brackets. The fitness is each "
+        + "run's own formula (its experiment's fitness kind).\n"
+    )
+
+
+def compare_runs(
+    run_dirs: Sequence[PathLike],
+    out: PathLike,
+    *,
+    tables: Optional[PathLike] = None,
+    seed: int = 0,
+    epochs: int = 5,
+    steps: int = 500,
+    trials: int = 1,
+) -> Comparison:
+    """Several runs on one plot and one table (see the module docstring); the same fresh test for each."""
+    if len(run_dirs) < 1:
+        raise EvolveError("compare_runs needs at least one run folder")
+    trials = positive_int("trials", trials, error=EvolveError)
+    runs = [_run_summary(d, tables, seed, epochs, steps, trials) for d in run_dirs]
+    out = ensure_dir(out, error=EvolveError)
+    figures = _plot_comparison(runs, out)
+    md = [
+        "# Comparison of runs",
+        "",
+        *(
+            f"- `{rs.directory.name}`: {rs.label}; {rs.run.spec.world.world.name} world, tables "
+            f"{rs.run.spec.tables.sha256[:12]}..., fitness {rs.run.spec.fitness_kind}, seed {rs.run.spec.seed}"
+            + (
+                f"; experiment {rs.run.spec.experiment.get('name')!r}"
+                if rs.run.spec.experiment and rs.run.spec.experiment.get("name")
+                else ""
+            )
+            for rs in runs
+        ),
+        "",
+        "## Fresh test of the best individuals",
+        "",
+        comparison_table(runs, epochs=epochs, steps=steps, trials=trials),
+        "## Curves",
+        "",
+        *(f"![{p.stem}]({p.name})" for p in figures),
+    ]
+    path = atomic_write_text(out / "comparison.md", "\n".join(md) + "\n", error=EvolveError)
+    return Comparison(runs=runs, markdown=path, figures=figures)

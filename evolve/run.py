@@ -36,7 +36,7 @@ from evolve.architecture import ControllerSpec
 from evolve.config import FITNESS_KINDS, CMAConfig, FitnessWeights, GAConfig, OpenAIESConfig
 from evolve.errors import CheckpointError, ConfigError, EvolveError
 from evolve.evaluator import Evaluator
-from evolve.fitness import COMPONENTS, PENALTIES, Fitness, score
+from evolve.fitness import COMPONENTS, PENALTIES, Fitness, fitness_of
 from evolve.genome import Genome, load_genome
 from evolve.sources import TableSource, WorldSource, reload_tables, world_from_record
 from khepera_common.files import atomic_write_json, atomic_write_text, ensure_dir, read_csv_records, read_json
@@ -540,11 +540,7 @@ class Run:
 
     def _score(self, result: Any) -> Fitness:
         """The fitness of an evaluation by the run's fitness kind."""
-        if self.spec.fitness_kind == "obstacle_avoidance":
-            from evolve.fitness import obstacle_avoidance
-
-            return obstacle_avoidance(result)
-        return score(result, self.spec.fitness)
+        return fitness_of(result, self.spec.fitness_kind, self.spec.fitness)
 
     def _advance(
         self, rep: _Replicate, seed: int, result: Any, fit: Fitness, again: Optional[tuple[Any, int, Fitness]] = None

@@ -384,8 +384,17 @@ def _check_resume(run: Any, given: dict[str, Any]) -> None:
 
 
 def report_command(
-    run_dir: Annotated[Path, typer.Argument(help="A run folder (made by khepera evolve).", show_default=False)],
-    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Report folder (default: RUN_DIR/report).")] = None,
+    run_dirs: Annotated[
+        list[Path],
+        typer.Argument(
+            help="One run folder (made by khepera evolve), or several to compare on one plot and one table.",
+            show_default=False,
+        ),
+    ],
+    out: Annotated[
+        Optional[Path],
+        typer.Option("--out", "-o", help="Report folder (default: RUN_DIR/report; several runs need --out)."),
+    ] = None,
     tables: Annotated[
         Optional[Path], typer.Option("--tables", help="The run's tables, if their folder moved (checked by sha256).")
     ] = None,
@@ -394,19 +403,40 @@ def report_command(
     epochs: Annotated[int, typer.Option("--epochs", help="Epochs per life.")] = 5,
     steps: Annotated[int, typer.Option("--steps", help="Steps per epoch.")] = 500,
 ) -> None:
-    """Curves (PNG) and the paper's test of each replicate's best individual (Markdown + table)."""
-    from evolve.report import METRICS, PAPER, write_report
+    """Curves (PNG) and the paper's test of each replicate's best individual (Markdown + table); with several
+    runs, one plot and one table of them all, labelled by their optimizer and network."""
+    from evolve.report import METRICS, PAPER, compare_runs, write_report
+
+    def cell(v: float, pct: bool) -> str:
+        return "n/a" if v != v else (f"{v:.1f} %" if pct else f"{v:.1f}")
 
     with cli_errors():
+        if len(run_dirs) > 1:
+            if out is None:
+                raise fail("several runs need --out DIR (where the comparison is written)")
+            cmp = compare_runs(run_dirs, out, tables=tables, seed=seed, epochs=epochs, steps=steps, trials=trials)
+            t = Table(title=f"best individual of the last generation, {trials} x {epochs} x {steps} steps")
+            t.add_column("run")
+            t.add_column("fresh-test fitness", justify="right")
+            for _, label in METRICS[:3]:
+                t.add_column(label, justify="right")
+            for rs in cmp.runs:
+                mean, lo, hi = rs.test_fitness
+                t.add_row(
+                    escape(rs.label),
+                    f"{mean:.3f} ({lo:.3f}-{hi:.3f})",
+                    *(cell(rs.summary[k][0], k.endswith("pct")) for k, _ in METRICS[:3]),
+                )
+            console.print(t)
+            console.print(f"wrote {cmp.markdown} and {', '.join(p.name for p in cmp.figures)}", highlight=False)
+            return
+        run_dir = run_dirs[0]
         out = out if out is not None else run_dir / "report"
         rep = write_report(run_dir, out, tables=tables, seed=seed, epochs=epochs, steps=steps, trials=trials)
         t = Table(title=f"best individual of the last generation, {trials} x {epochs} x {steps} steps")
         t.add_column("replicate")
         for label in ("released outside", "failed grasps", "released inside", "wall grasps", "wall contacts"):
             t.add_column(label, justify="right")
-
-        def cell(v: float, pct: bool) -> str:
-            return "n/a" if v != v else (f"{v:.1f} %" if pct else f"{v:.1f}")
 
         for test in rep.tests:
             t.add_row(f"rep{test.replicate:02d}", *(cell(test.metric(k), k.endswith("pct")) for k, _ in METRICS))
