@@ -61,9 +61,12 @@ __all__ = [
     "PAPER",
     "Architecture",
     "NetworkController",
+    "KINDS",
     "ambient_from_readings",
+    "check_ambient",
     "check_parameters",
     "forward_network",
+    "new_scratch",
     "reset_context",
     "scratch_size",
 ]
@@ -303,6 +306,8 @@ class Architecture:
             arch = cls(**kw)
         except SimulatorError as exc:
             raise SimulatorError(f"{where}: {exc}") from None
+        if "kind" in data and data["kind"] not in KINDS:
+            raise SimulatorError(f"{where}.kind must be one of {', '.join(KINDS)}, got {data['kind']!r}")
         if "kind" in data and data["kind"] != arch.kind:
             raise SimulatorError(
                 f"{where}.kind is {data['kind']!r} but hidden={arch.hidden}, recurrent={arch.recurrent} "

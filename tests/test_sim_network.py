@@ -172,6 +172,7 @@ def test_dict_round_trip_is_json_safe():
         ({"outputs": ["left_wheel"]}, "must include left_wheel and right_wheel"),
         ({"outputs": ["left_wheel", "right_wheel", "grip"]}, "unknown output 'grip'"),
         ({"kind": "elman"}, "architecture.kind is 'elman'"),
+        ({"kind": "mlp"}, "architecture.kind must be one of perceptron, feedforward, elman"),
         ({"hidden": 4, "n_parameters": 24}, "architecture.n_parameters is 24 but the architecture has 44"),
     ],
 )
