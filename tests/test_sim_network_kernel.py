@@ -160,3 +160,22 @@ def test_weights_must_fit_the_architecture(tables):
     with pytest.raises(SimulatorError, match="architecture must be a simulator.network.Architecture"):
         Simulator(tables, architecture="elman")
     assert Simulator(tables).architecture == PAPER
+
+
+def test_an_elman_batch_is_the_same_on_one_and_two_threads_and_shuffled(tables):
+    import numba
+
+    w = np.random.default_rng(6).uniform(-4, 4, (24, ELMAN.n_parameters))
+    sim = Simulator(tables, World.paper(), architecture=ELMAN)
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = sim.evaluate(w, epochs=2, steps=100, seed=3)
+        numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
+        two = sim.evaluate(w, epochs=2, steps=100, seed=3)
+    finally:
+        numba.set_num_threads(before)
+    same(one, two)
+    order = np.random.default_rng(0).permutation(24)
+    shuffled = sim.evaluate(w[order], epochs=2, steps=100, seed=3, stream_ids=order)
+    assert np.array_equal(shuffled.events, one.events[order])
