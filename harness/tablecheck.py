@@ -115,7 +115,6 @@ class LogCycles:
     target_source: str
     world: Optional[str] = None
     tables: Optional[str] = None
-    notes: list[str] = field(default_factory=list)
 
     @property
     def n(self) -> int:

@@ -479,3 +479,15 @@ def test_cli_check_and_refine(logs, default_tables_dir, tmp_path):
     shown = run("show", out / "wall.csv")
     assert shown.exit_code == 0 and "provenance.refinements.0.cells_moved" in shown.output.replace("\n", "")
     assert math.isfinite(before)
+
+
+def test_target_columns_in_a_log_give_the_target_directly():
+    """A log with the target's true position per cycle (empty when not on the floor) needs no reconstruction."""
+    import pandas as pd
+
+    from harness.tablecheck import TARGET_COLUMNS, _targets_from_log
+
+    frame = pd.DataFrame({TARGET_COLUMNS[0]: [100.0, np.nan, 450.0], TARGET_COLUMNS[1]: [80.0, np.nan, 100.0]})
+    xy, unknown, source = _targets_from_log(frame, None, Path("run.csv"))
+    assert np.allclose(xy[[0, 2]], [[100.0, 80.0], [450.0, 100.0]]) and np.isnan(xy[1]).all()
+    assert not unknown.any() and "target columns" in source
