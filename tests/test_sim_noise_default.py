@@ -9,10 +9,12 @@ change on purpose; an option that draws a random number or changes a rule while 
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
-from simulator import FIXED_WEIGHTS, Simulator, World, load_sam_tables, load_tables, random_weights
+from simulator import FIXED_WEIGHTS, Simulator, World, load_sam_tables, load_tables, load_world, random_weights
 
 _GAUSS_TABLE = {
     "sensors.noise.kind": "gaussian",
@@ -72,6 +74,16 @@ def test_the_default_world_gives_the_figures_it_gave_before_the_options(tables, 
     _check(_totals(sim), expected)
     tr = sim.run(FIXED_WEIGHTS, epochs=1, steps=300, seed=11)
     assert (float(tr.x[-1]), float(tr.y[-1]), float(tr.heading_deg[-1]), int(tr.events.sum())) == trace
+
+
+@pytest.mark.parametrize("name", ["paper", "evorobot"])
+def test_the_packaged_worlds_write_the_files_they_shipped_as(name):
+    """New world keys at their defaults are not written, so a world's data (and the fingerprint an evolution
+    run or a genome records) is what it was before they existed."""
+    from simulator.world import world_path
+
+    assert World.paper().override({}).to_dict() == json.loads(world_path("paper").read_text())
+    assert load_world(name).to_dict() == json.loads(world_path(name).read_text())
 
 
 @pytest.mark.real_sweeps
