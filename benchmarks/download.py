@@ -9,7 +9,11 @@ Prints one figure a line, as ``name: value unit``. For each baud rate:
   cycle time (median, 99th percentile), the work part of the cycle (serial traffic + network, before the
   wait), the serial line's share of the cycle and the overrun share. Host jitter and pty latency are
   included, multiplied by X in robot time, so keep X small (the default 2 keeps the loop up at 9600);
-* with ``--in-process``, the same on ``mock://?line_rate=1&baud=B`` on the virtual clock (exact, no host).
+* with ``--in-process``, the same on ``mock://?line_rate=1&baud=B`` on the virtual clock (exact, no host);
+* the link delay of each run (``summary["link_delay"]``): from the ``N`` reply's arrival to the ``D`` command
+  reaching the robot (``link delay``), and from the robot reading its sensors to it (``sensing to action``, what
+  a simulator's sensing-to-action delay stands for), median and 95th percentile over the cycles that sent ``D``;
+* the wall-contact judge's encoder reads (``H`` after ``D``): in how many cycles they fitted.
 
 The controller is a random genome that drives about (``N``, ``T,1,G``, and ``D`` when the speeds change).
 """
@@ -52,6 +56,18 @@ def report(where: str, baud: int, summary: dict) -> None:
         f"{name}, overrun share: {t['overruns'] / max(1, t['cycles']) * 100:.1f} % "
         f"({t['overruns']} of {t['cycles']} cycles)"
     )
+    enc = summary["encoders"]
+    print(
+        f"{name}, encoder reads: {enc['reads'] / max(1, t['cycles']) * 100:.1f} % of the cycles "
+        f"({enc['reads']} read, {enc['deferred']} put off)"
+    )
+    d = summary["link_delay"]
+    tag = "pty" if where.startswith("pty") else "in-process"
+    if d["cycles"]:
+        print(f"link delay, {tag} {baud}: {d['link_median_s'] * 1000:.1f} ms")
+        print(f"link delay, {tag} {baud}, 95th percentile: {d['link_p95_s'] * 1000:.1f} ms ({d['cycles']} cycles)")
+        print(f"sensing to action delay, {tag} {baud}: {d['sensing_to_action_median_s'] * 1000:.1f} ms")
+        print(f"sensing to action delay, {tag} {baud}, 95th percentile: {d['sensing_to_action_p95_s'] * 1000:.1f} ms")
 
 
 def one_run(robot: Khepera, tables, steps: int, folder: Path, tag: str) -> dict:
@@ -100,6 +116,11 @@ def main() -> None:
             print(
                 f"{name}, share of the 100 ms step: {budget.share * 100:.0f} % "
                 f"({'safe margin' if budget.safe else 'too little margin'})"
+            )
+            print(
+                f"{name}, with the encoder read ({budget.encoder_chars} characters): "
+                f"{budget.with_encoders_s * 1000:.1f} ms "
+                f"({'fits' if budget.encoders_fit else 'past 90 % of the step: read only where there is room'})"
             )
             with MockProcess(["--seed", "1", "--baud", str(baud), "--time-scale", str(x)]) as server:
                 t0 = time.monotonic()

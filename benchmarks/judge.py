@@ -1,9 +1,22 @@
-"""How often the sensor judge's release rule agrees with the mock robot's ground truth.
+"""How well the sensor judge agrees with the mock robot's ground truth, event kind by event kind.
 
-300 scripted releases on ``mock://`` (virtual time): the robot holds the cylinder, faces the right-hand
-wall at a random gap (0..45 mm) and angle (+-60 deg), reads its sensors, lowers the arm and opens. The
-truth (the supervisor's ``release_outside``) is compared with the judge's rule, ``min(s2, s3) >=
-release_front`` (harness.judge.JudgeRules), for the default threshold and a few others.
+Part 1, downloads: each controller runs ``--epochs`` x 500 steps on the in-process mock robot (``mock://``,
+virtual clock, the line at 38400 baud) for each mock seed, with the supervisor placing robot and target; the
+judge's events are matched with the supervisor's (``harness.judge.judge_agreement``: pick-ups and releases by
+procedure, wall contacts within 10 cycles) and pooled over the runs. Agreement per kind = events both counted /
+events either counted. Printed twice: with today's judge on today's mock (wall contacts from stalled wheels,
+the mock's wheels stalling at a wall) and, labelled ``before``, with the judge and mock of before (wall contacts
+from bright IR sensors, the wheels spinning freely at a wall: ``contact_source="ir"``, ``blocked_slip=1``).
+
+The controllers: the genomes given with ``--genome`` (default: the ten evolved genomes in
+``benchmarks/data/judge-genomes/``, best individuals of the replication at 0f685bf, see its README), plus
+``--random`` seeded random genomes (``simulator.controller.random_weights``), which drive about and grasp often
+but seldom release.
+
+Part 2, ``--releases N`` (default 300, 0 skips it): scripted releases on ``mock://``: the robot holds the
+cylinder, faces the right-hand wall at a random gap (0..45 mm) and angle (+-60 deg), reads its sensors, lowers
+the arm and opens; the truth's ``release_outside`` against the judge's rule ``min(s2, s3) >= release_front``,
+for the default threshold and a few others.
 
 Prints one figure a line, as ``name: value unit``.
 """
@@ -12,14 +25,30 @@ from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
 from pathlib import Path
+from typing import Any, Sequence
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
 
-from harness.judge import JudgeRules  # noqa: E402
-from khepera_hw import Khepera  # noqa: E402
+from harness.cycle import DownloadConfig, DownloadRun  # noqa: E402
+from harness.cyclelog import CycleLog  # noqa: E402
+from harness.genome import HarnessGenome, load_harness_genome  # noqa: E402
+from harness.judge import JUDGED_KINDS, JudgeRules  # noqa: E402
+from harness.placement import SupervisorPlacer, find_supervisor  # noqa: E402
+from khepera_hw import Khepera, SerialSettings  # noqa: E402
+from simulator.controller import random_weights  # noqa: E402
+from simulator.tables import load_tables  # noqa: E402
+from simulator.world import World  # noqa: E402
+
+#: (label, mock:// keys, judge rules)
+SETUPS = (
+    ("", "", JudgeRules()),
+    ("before (IR contacts, wheels spinning at a wall), ", "&blocked_slip=1", JudgeRules(contact_source="ir")),
+)
 
 
 def scripted_releases(n: int, seed: int) -> np.ndarray:
@@ -60,19 +89,85 @@ def scripted_releases(n: int, seed: int) -> np.ndarray:
     return np.asarray(rows)
 
 
+def controllers(paths: Sequence[str], n_random: int) -> list[HarnessGenome]:
+    """The genomes given (or the replication's best ones), then ``n_random`` seeded random ones."""
+    if not paths:
+        paths = [str(p) for p in sorted((ROOT / "benchmarks" / "data" / "judge-genomes").glob("*.json"))]
+    out = [load_harness_genome(p) for p in paths]
+    out += [
+        HarnessGenome(weights=random_weights(1, seed)[0], path=f"random_weights(1, {seed})") for seed in range(n_random)
+    ]
+    return out
+
+
+def download(genome: HarnessGenome, tables: Any, url: str, rules: JudgeRules, epochs: int, folder: Path) -> dict:
+    with Khepera.open(url, SerialSettings(baudrate=38400)) as robot:
+        sup = find_supervisor(robot)
+        run = DownloadRun(
+            robot,
+            genome,
+            tables,
+            World.paper(),
+            DownloadConfig(epochs=epochs, steps=500, seed=1, rules=rules),
+            CycleLog(folder / "run.csv"),
+            placer=SupervisorPlacer(sup),
+            supervisor=sup,
+        )
+        summary = run.run()
+    if summary["status"] != "completed":
+        raise SystemExit(f"benchmark run of {genome.path} on {url} ended: {summary['status']}: {summary['message']}")
+    return summary
+
+
+def pooled(summaries: Sequence[dict]) -> dict[str, tuple[int, int, int]]:
+    """Per kind, (judge, truth, matched) summed over the runs."""
+    out = {}
+    for kind in JUDGED_KINDS:
+        rows = [s["agreement"][kind] for s in summaries]
+        out[kind] = tuple(sum(r[k] for r in rows) for k in ("judge", "truth", "matched"))
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--releases", type=int, default=300)
-    ap.add_argument("--seed", type=int, default=5)
+    ap.add_argument("--genome", action="append", default=[], help="a genome.json (repeat); default: see above")
+    ap.add_argument("--random", type=int, default=10, help="seeded random genomes besides")
+    ap.add_argument("--mock-seeds", type=int, default=2, help="mock robots (seeds 0..N-1) per controller")
+    ap.add_argument("--epochs", type=int, default=5, help="epochs of 500 steps per download")
+    ap.add_argument("--releases", type=int, default=300, help="scripted releases (0: skip)")
+    ap.add_argument("--seed", type=int, default=5, help="seed of the scripted releases")
     args = ap.parse_args()
-    rows = scripted_releases(args.releases, args.seed)
-    truth = rows[:, 1] > 0.5
-    default = JudgeRules().release_front
-    print(f"judge, releases outside in the sample: {100 * truth.mean():.1f} %")
-    for th in sorted({default, 20, 40, 100, 200, 450}):
-        agree = ((rows[:, 0] >= th) == truth).mean()
-        label = " (default)" if th == default else ""
-        print(f"judge, release outcome agreement, min(s2,s3) >= {th}{label}: {100 * agree:.1f} %")
+    tables = load_tables(None)  # the embedded default tables: the random genomes' motor states
+    genomes = controllers(args.genome, args.random)
+    evolved = sum(1 for g in genomes if not g.path.startswith("random_weights"))
+    print(f"# controllers: {evolved} evolved, {len(genomes) - evolved} random", file=sys.stderr)
+    with tempfile.TemporaryDirectory() as tmp:
+        for label, keys, rules in SETUPS:
+            summaries = []
+            for genome in genomes:
+                for mock_seed in range(args.mock_seeds):
+                    url = f"mock://?seed={mock_seed}&line_rate=1&baud=38400{keys}"
+                    summaries.append(download(genome, tables, url, rules, args.epochs, Path(tmp)))
+            n = len(summaries)
+            print(
+                f"judge agreement, {label}downloads: {n} ({len(genomes)} controllers x {args.mock_seeds} mock robots)"
+            )
+            for kind, (judge, truth, matched) in pooled(summaries).items():
+                union = judge + truth - matched
+                pct = f"{100 * matched / union:.1f}" if union else "n/a"
+                print(
+                    f"judge agreement, {label}{kind}: {pct} % "
+                    f"({matched} of {union} events; judge {judge}, truth {truth})"
+                )
+    if args.releases:
+        rows = scripted_releases(args.releases, args.seed)
+        truth = rows[:, 1] > 0.5
+        default = JudgeRules().release_front
+        print(f"judge, scripted releases outside in the sample: {100 * truth.mean():.1f} %")
+        for th in sorted({default, 20, 40, 100, 200, 450}):
+            agree = ((rows[:, 0] >= th) == truth).mean()
+            label = " (default)" if th == default else ""
+            print(f"judge, scripted release outcome agreement, min(s2,s3) >= {th}{label}: {100 * agree:.1f} %")
 
 
 if __name__ == "__main__":

@@ -3,16 +3,32 @@
 The host runs the paper's perceptron in the robot's 100 ms control loop, paced by the link's clock
 (``robot.link.clock``: virtual on ``mock://``, real and possibly scaled on a serial port or pty)::
 
-    every 100 ms:  N  (8 IR)  ->  T,1,G (barrier)  ->  network (simulator.controller)  ->  D,l,r
+    every 100 ms:  N  (8 IR)  ->  T,1,G (barrier)  ->  network (simulator.controller)  ->  D,l,r  ->  H
                    (D is skipped when the speeds did not change)
+
+``H`` reads the wheels' position counters for the wall-contact judge (:meth:`harness.judge.SensorJudge.on_encoders`:
+a wheel commanded to move whose counter does not follow is stalled, the robot is at a wall). It comes after
+``D``, so it never delays the action; it is read every ``encoder_every`` cycles, and a due read is put off to the
+next cycle when it would end past ``encoder_deadline`` of the period (at 9600 baud a cycle that sends ``D`` has no
+room for it: :mod:`harness.linkbudget`). The counters are zeroed (``G,0,0``) once the robot is placed before an
+epoch, so the replies stay short.
+
+Link delay: per control cycle that sends ``D``, the robot seconds from the ``N`` reply's arrival to the ``D``
+command reaching the robot (``link_delay_s``) and from the robot's reading of its sensors to it
+(``sensing_to_action_s``: the age of the readings when the action starts, what a simulator's sensing-to-action
+delay stands for). When the robot got a command, or sent a reply, is estimated from the transaction's round trip
+split by bytes (:func:`robot_side_time`: the command's bytes are on the line first, the reply's after).
 
 The network is :class:`simulator.controller.PerceptronController` - the simulator's own code - and a wheel
 output picks a state of the motor table the genome was evolved on; its speed (Khepera units) is sent.
 A trigger starts a procedure that takes the simulator's number of 100 ms steps per phase
 (``World.pickup`` / ``World.release``), the trigger cycle being its first step::
 
-    pick-up:  back off (D,-v,-v)  | lower the arm (D,0,0; T,1,E,down) | close (T,1,D,1) | raise (T,1,E,up)
-    release:  lower the arm (D,0,0; T,1,E,down) | open (T,1,D,0)      | raise (T,1,E,up)
+    pick-up:  back off (D,-v,-v)  | lower the arm (D,0,0; T,1,E,down) | close (T,1,H,1; T,1,D,1) | raise (T,1,E,up)
+    release:  lower the arm (D,0,0; T,1,E,down) | open (T,1,H,1; T,1,D,0)      | raise (T,1,E,up)
+
+(``T,1,H,1``, the arm's position as the fingers start to move, tells the judge whether the arm came down to
+the floor or rests on a wall: :meth:`harness.judge.SensorJudge.on_arm`.)
 
 A procedure cycle reads only the barrier (the network is not consulted, as in the simulator). A command
 that fails (the driver gave up after its retries) is resent at the next cycle; ``max_lost_cycles``
@@ -41,6 +57,7 @@ from harness.genome import HarnessGenome
 from harness.judge import (
     EVENT_KINDS,
     RELEASE_OUTSIDE,
+    EventRecord,
     JudgedEvent,
     JudgeRules,
     KeySource,
@@ -49,6 +66,7 @@ from harness.judge import (
     SensorJudge,
     TruthRecorder,
     judge_accuracy,
+    judge_agreement,
     make_judge,
 )
 from harness.placement import NoPlacement, Placer, StartPose, spawn_target_xy, start_poses
@@ -72,6 +90,8 @@ __all__ = [
     "DownloadRun",
     "run_download",
     "timing_stats",
+    "delay_stats",
+    "robot_side_time",
     "quiet_link_warnings",
 ]
 
@@ -80,6 +100,12 @@ _PICKUP_EVENTS = ("pickup_attempt", "pickup_success", "pickup_nothing", "wall_gr
 _RELEASE_EVENTS = ("release_outside", "release_inside")
 _JUDGES = ("sensors", "operator")
 _check = bind(HarnessError)
+_SPEED_UNIT_S = 0.01  # a speed unit is one pulse per 10 ms (the protocol reference, section 2)
+_REPLY_END = 2  # the robot ends every reply with CR LF
+_DELAY_ESTIMATE = (
+    "robot_side_time: a command reaches the robot, and the robot reads what a reply carries, when the command's "
+    "last byte arrives - its share of the transaction's round trip split by bytes (command, then reply)"
+)
 
 
 @dataclass(frozen=True)
@@ -94,6 +120,10 @@ class DownloadConfig:
         max_lost_cycles: this many consecutive cycles with a failed command end the run.
         settle_s: robot seconds given to the gripper to open and raise its arm before an epoch.
         rules: the judges' thresholds.
+        encoder_every: read the wheels' position counters (``H``) every this many cycles for the wall-contact
+            judge (0: never; the rules must then take contacts from the IR, ``contact_source="ir"``).
+        encoder_deadline: a due ``H`` read is put off to the next cycle when the cycle's work so far plus the
+            last ``H`` exchange's time would pass this share of the period.
     """
 
     epochs: int = 5
@@ -104,6 +134,8 @@ class DownloadConfig:
     max_lost_cycles: int = 3
     settle_s: float = 1.0
     rules: JudgeRules = field(default_factory=JudgeRules)
+    encoder_every: int = 1
+    encoder_deadline: float = 0.9
 
     def __post_init__(self) -> None:
         checked = {
@@ -112,7 +144,16 @@ class DownloadConfig:
         checked["seed"] = _check.non_negative_int("seed", self.seed)
         checked["period_s"] = _check.check_number("period_s", self.period_s, positive=True)
         checked["settle_s"] = _check.check_number("settle_s", self.settle_s, minimum=0.0)
+        checked["encoder_every"] = _check.non_negative_int("encoder_every", self.encoder_every)
+        checked["encoder_deadline"] = _check.check_number(
+            "encoder_deadline", self.encoder_deadline, positive=True, maximum=1.0
+        )
         _check.one_of("judge", self.judge, _JUDGES)
+        if checked["encoder_every"] == 0 and self.rules.contact_source == "encoders":
+            raise HarnessError(
+                "encoder_every 0 reads no encoders: the judge then needs its wall contacts from the IR "
+                "(JudgeRules(contact_source='ir'))"
+            )
         for name, value in checked.items():  # plain int and float (a numpy value would reach the JSON summary)
             object.__setattr__(self, name, value)
 
@@ -130,7 +171,8 @@ class PhaseStep:
     """One 100 ms step of a procedure: its phase name and the commands due at its start.
 
     Commands: ``("D", l, r)`` wheel speeds, ``("E", pos)`` arm position, ``("F", closed)`` fingers,
-    ``("F?", False)`` open the fingers only if the barrier sees nothing (after a failed grasp).
+    ``("F?", False)`` open the fingers only if the barrier sees nothing (after a failed grasp), ``("A",)`` read
+    the arm's position (for the judge).
     """
 
     phase: str
@@ -146,7 +188,7 @@ def pickup_plan(world: World, backoff_speed: int, arm_down: int, arm_up: int) ->
     for k in range(pu.lower_steps):
         steps.append(PhaseStep("pickup:lower", (("D", 0, 0), ("E", arm_down)) if k == 0 else ()))
     for k in range(pu.close_steps):
-        steps.append(PhaseStep("pickup:close", (("F", True),) if k == 0 else ()))
+        steps.append(PhaseStep("pickup:close", (("A",), ("F", True)) if k == 0 else ()))
     for k in range(pu.raise_steps):
         cmds: tuple[tuple[Any, ...], ...] = ()
         if k == 0:
@@ -167,7 +209,7 @@ def release_plan(world: World, arm_down: int, arm_up: int) -> list[PhaseStep]:
     for k in range(re_.lower_steps):
         steps.append(PhaseStep("release:lower", (("D", 0, 0), ("E", arm_down)) if k == 0 else ()))
     for k in range(re_.open_steps):
-        steps.append(PhaseStep("release:open", (("F", False),) if k == 0 else ()))
+        steps.append(PhaseStep("release:open", (("A",), ("F", False)) if k == 0 else ()))
     for k in range(re_.raise_steps):
         steps.append(PhaseStep("release:raise", (("E", arm_up),) if k == 0 else ()))
     if re_.lower_steps == 0:
@@ -264,6 +306,36 @@ def timing_stats(
         "jitter_median_s": r(_pct(jitter_s, 50)),
         "jitter_p99_s": r(_pct(jitter_s, 99)),
         "overruns": int(overruns),
+    }
+
+
+def robot_side_time(t0: float, t1: float, command_bytes: int, reply_bytes: int) -> float:
+    """When the robot had a whole command (and acted on it: set the speeds, read its sensors), estimated on the
+    host's clock from one transaction: written at ``t0``, its reply complete at ``t1``.
+
+    The round trip is split by bytes: the command's go first, the reply's after, each byte the same time, so
+    the robot had the command at ``t0 + (t1 - t0) x command / (command + reply)``. Exact on a line that costs
+    only its bytes; the robot's processing time (UNVERIFIED, 0.5 ms a command on the mock) and a USB adapter's
+    latency are split the same way, an error of at most their size (better than half the round trip, which
+    is off by half the difference of the two lengths: 20 ms for ``N`` at 9600 baud).
+    """
+    total = command_bytes + reply_bytes
+    share = command_bytes / total if total > 0 else 0.5
+    return t0 + (t1 - t0) * share
+
+
+def delay_stats(link_s: Sequence[float], sensing_s: Sequence[float]) -> dict[str, Any]:
+    """The sensing-to-action delays of a run (robot seconds): median and 95th percentile of each."""
+    r = lambda v: None if v is None else round(v, 6)  # noqa: E731
+    return {
+        "cycles": len(link_s),
+        "link_median_s": r(_pct(link_s, 50)),
+        "link_p95_s": r(_pct(link_s, 95)),
+        "sensing_to_action_median_s": r(_pct(sensing_s, 50)),
+        "sensing_to_action_p95_s": r(_pct(sensing_s, 95)),
+        "link": "from the N reply's arrival to the D command reaching the robot",
+        "sensing_to_action": "from the robot reading its sensors (N) to the D command reaching it",
+        "estimate": _DELAY_ESTIMATE,
     }
 
 
@@ -367,6 +439,21 @@ class DownloadRun:
         self.failed_commands = 0
         self._consecutive_lost = 0
         self.steps_done = 0
+        # the wall-contact judge's encoder reads, and the motion commanded since the last one
+        self.judge_log: list[EventRecord] = []
+        self.truth_log: list[EventRecord] = []
+        self.encoder_reads = 0
+        self.encoder_deferred = 0
+        self._enc_last: Optional[tuple[int, int]] = None  # the last reading, and when the robot took it
+        self._enc_t = 0.0
+        self._enc_wait = 0  # cycles since the last read
+        self._h_s = 0.0  # the last H exchange's time
+        self._motion = [0.0, 0.0]  # pulses commanded since the last reading
+        self._motion_t: Optional[float] = None
+        # link delay: the N of this cycle (its reply's arrival, the robot's reading), and the run's delays
+        self._cycle_n: Optional[tuple[float, float]] = None
+        self.link_delay_s: list[float] = []
+        self.sensing_delay_s: list[float] = []
         self.status = "not started"
         self.message = ""
         self.safety: dict[str, Any] = {}
@@ -379,18 +466,48 @@ class DownloadRun:
         """Send one command (raises the driver's error); records its name and serial time."""
         robot, g = self.robot, self.robot.gripper
         kind = cmd[0]
-        t0 = self.clock.monotonic()
+        clock, term = self.clock, len(self._term)
+        t0 = clock.monotonic()
         try:
             if kind == "N":
                 rec.commands.append("N")
-                return robot.read_proximity()
+                ir = robot.read_proximity()
+                t1 = clock.monotonic()
+                reply = len("n," + ",".join(str(v) for v in ir)) + _REPLY_END
+                self._cycle_n = (t1, robot_side_time(t0, t1, 1 + term, reply))
+                return ir
             if kind == "G":
                 rec.commands.append("T,1,G")
                 return g.read_barrier()
             if kind == "D":
-                rec.commands.append(f"D,{cmd[1]},{cmd[2]}")
+                text = f"D,{cmd[1]},{cmd[2]}"
+                rec.commands.append(text)
                 robot.set_speed(cmd[1], cmd[2])
+                t_robot = robot_side_time(t0, clock.monotonic(), len(text) + term, 1 + _REPLY_END)
+                self._accumulate(t_robot)
                 self.speeds = (cmd[1], cmd[2])
+                if self._cycle_n is not None and rec.link_delay_s is None:
+                    rec.link_delay_s = t_robot - self._cycle_n[0]
+                    rec.sensing_to_action_s = t_robot - self._cycle_n[1]
+                    self.link_delay_s.append(rec.link_delay_s)
+                    self.sensing_delay_s.append(rec.sensing_to_action_s)
+                return None
+            if kind == "A":
+                rec.commands.append("T,1,H,1")
+                return g.read_arm_position()
+            if kind == "H":
+                rec.commands.append("H")
+                left, right = robot.read_encoders()
+                t1 = clock.monotonic()
+                self._h_s = t1 - t0
+                return (left, right), robot_side_time(t0, t1, 1 + term, len(f"h,{left},{right}") + _REPLY_END)
+            if kind == "Z":
+                rec.commands.append("G,0,0")
+                robot.set_encoders(0, 0)
+                t_robot = robot_side_time(t0, clock.monotonic(), len("G,0,0") + term, 1 + _REPLY_END)
+                self._accumulate(t_robot)
+                self._enc_last, self._enc_t = (0, 0), t_robot
+                self._motion, self._motion_t = [0.0, 0.0], t_robot
                 return None
             if kind == "E":
                 rec.commands.append(f"T,1,E,{cmd[1]}")
@@ -405,6 +522,42 @@ class DownloadRun:
             raise HarnessError(f"internal: unknown command {cmd!r}")  # pragma: no cover
         finally:
             rec.serial_s += self.clock.monotonic() - t0
+
+    def _accumulate(self, t: float) -> None:
+        """Add the motion the current speeds command up to robot time ``t`` (pulses per wheel)."""
+        if self._motion_t is not None and self.speeds is not None and t > self._motion_t:
+            dt = (t - self._motion_t) / _SPEED_UNIT_S
+            self._motion[0] += self.speeds[0] * dt
+            self._motion[1] += self.speeds[1] * dt
+        if self._motion_t is None or t > self._motion_t:
+            self._motion_t = t
+
+    def _read_encoders(self, rec: CycleRecord, start: float) -> None:
+        """The wall-contact judge's ``H`` read, when due and when the cycle leaves room for it (after ``D``)."""
+        cfg = self.config
+        if cfg.encoder_every == 0:
+            return
+        self._enc_wait += 1
+        if self._enc_wait < cfg.encoder_every:
+            return
+        if self.clock.monotonic() - start + self._h_s > cfg.encoder_deadline * cfg.period_s:
+            self.encoder_deferred += 1
+            return
+        ok, got = self._try(rec, ("H",))
+        if not ok:
+            return
+        (left, right), t_robot = got
+        self._enc_wait = 0
+        self.encoder_reads += 1
+        rec.encoders = (left, right)
+        self._accumulate(t_robot)
+        if self._enc_last is not None:
+            counted = (_int32(left - self._enc_last[0]), _int32(right - self._enc_last[1]))
+            span = t_robot - self._enc_t
+            self._judged(rec, self.judge.on_encoders(self.step, tuple(self._motion), counted, span))
+        self._enc_last, self._enc_t = (left, right), t_robot
+        self._motion = [0.0, 0.0]
+        self._motion_t = t_robot
 
     def _try(self, rec: CycleRecord, cmd: tuple[Any, ...]) -> tuple[bool, Any]:
         """Send; a failure that is not a lost line is recorded in ``rec`` and returns (False, None)."""
@@ -422,6 +575,7 @@ class DownloadRun:
     def _judged(self, rec: CycleRecord, events: list[JudgedEvent]) -> None:
         for ev in events:
             rec.judge_events.append(ev.kind)
+            self.judge_log.append(EventRecord(ev.kind, self.epoch, self.step, ev.procedure))
             self.judge_counts[-1][ev.kind] += 1
             proc = (
                 next((p for p in reversed(self.procedures) if p.id == ev.procedure), None)
@@ -465,7 +619,14 @@ class DownloadRun:
                 self._pending.append(cmd)
         ok = True
         while self._pending:
-            sent, _ = self._try(rec, self._pending[0])
+            cmd = self._pending[0]
+            sent, value = self._try(rec, cmd)
+            if cmd[0] == "A":  # the judge's reading: a failed one is not resent (it would hold the procedure up)
+                self._pending.pop(0)
+                if sent:
+                    run.record.arm = int(value)
+                    self._judged(rec, self.judge.on_arm(run.record.id, self.step, int(value)))
+                continue
             if not sent:
                 ok = False
                 break
@@ -514,6 +675,7 @@ class DownloadRun:
         clock, period = self.clock, self.config.period_s
         start = clock.monotonic()
         rec = CycleRecord(self.epoch, self.step, t_s=start - self._t_run0, jitter_s=max(0.0, start - scheduled))
+        self._cycle_n = None
         if self.proc is None and not self._pending:
             ok = self._control(rec)
         else:
@@ -524,6 +686,8 @@ class DownloadRun:
             self._judged(rec, self.judge.on_reading(self.step, None, barrier))
             ok = self._procedure_step(rec, barrier) if self.proc is not None else self._flush_pending(rec)
             ok = ok and ok_g
+        self._read_encoders(rec, start)  # after the action: it never delays D (a failed read is not a lost cycle)
+        self._cycle_n = None  # an N's delay counts only for a D of its own cycle
         end_work = clock.monotonic()
         rec.work_s = end_work - start
         # ground truth, keys and target replacement: host-side bookkeeping, done inside this cycle's wait
@@ -597,6 +761,7 @@ class DownloadRun:
                         target = self._last_proc
                 if target is not None:
                     target.truth.append(kind)
+                self.truth_log.append(EventRecord(kind, self.epoch, self.step, target.id if target else None))
             if any(e["kind"] == RELEASE_OUTSIDE for e in new) and not isinstance(self.placer, NoPlacement):
                 x, y = spawn_target_xy(self.world, self._rng, rec.true_pose)
                 rec.note = (rec.note + "; " if rec.note else "") + self.placer.replace_target(x, y)
@@ -666,6 +831,10 @@ class DownloadRun:
             resume = getattr(self.keys, "resume", None)
             if callable(resume):
                 resume()
+        if self.config.encoder_every:
+            self._enc_last = None  # a baseline from the zeroed counters (else the first read gives one)
+            self._enc_wait = self.config.encoder_every - 1  # read in the first cycle
+            self._try(rec, ("Z",))
         self.judge.start_epoch(epoch)
         self.judge_counts.append(Counter())
         self.truth_counts.append(Counter())
@@ -834,6 +1003,17 @@ class DownloadRun:
             "accuracy": judge_accuracy(self.procedures, judge_totals, truth_totals)
             if truth_totals is not None
             else None,
+            "agreement": judge_agreement(self.judge_log, self.truth_log, self.procedures)
+            if truth_totals is not None
+            else None,
+            "encoders": {
+                "every": self.config.encoder_every,
+                "deadline": self.config.encoder_deadline,
+                "reads": self.encoder_reads,
+                "deferred": self.encoder_deferred,
+                "contact_source": self.rules.contact_source,
+            },
+            "link_delay": delay_stats(self.link_delay_s, self.sensing_delay_s),
             "fitness": {"judge": fit_judge, "truth": fit_truth},
             "timing": timing_stats(
                 self.cycle_s, self.work_s, self.serial_s, self.jitter_s, self.config.period_s, self.overruns
@@ -846,6 +1026,11 @@ class DownloadRun:
             "procedures": [p.as_dict() for p in self.procedures],
             "log": str(self.log.path),
         }
+
+
+def _int32(v: int) -> int:
+    """A difference of two 32-bit position counters (they wrap)."""
+    return (int(v) + 2**31) % 2**32 - 2**31
 
 
 def run_download(

@@ -8,9 +8,11 @@ crash loses at most the cycle under way; the summary is rewritten atomically at 
 Cells: numbers as plain decimals; lists (commands, events) joined with ``;``; empty where a value does not
 apply (no IR reading in a procedure cycle, no ground truth on a real robot).
 
-The last three columns, ``true_x``, ``true_y``, ``true_heading`` (mm, mm, degrees; the mock supervisor's pose
-at the end of the cycle), were added after the first logs were written: :func:`read_cycle_log` still reads a
-log with the older header (:data:`CYCLE_COLUMNS_V1`) and gives its rows empty pose cells.
+Columns were added at the end of the header twice, and :func:`read_cycle_log` still reads the older logs, giving
+their rows empty cells for what they lack: ``true_x``, ``true_y``, ``true_heading`` (mm, mm, degrees; the mock
+supervisor's pose at the end of the cycle; missing in :data:`CYCLE_COLUMNS_V1` logs), then ``enc_left``,
+``enc_right`` (the position counters read with ``H`` in the cycle) and ``link_delay_s``, ``sensing_to_action_s`` (the
+sensing-to-action delays of the cycle, see :mod:`harness.cycle`; missing in :data:`CYCLE_COLUMNS_V2` logs).
 
 The rows are written one by one with the csv module as the robot runs (:meth:`CycleRecord.row` formats a row
 in :data:`CYCLE_COLUMNS` order) and read through pandas: :func:`read_cycle_log` (the cells as text) and
@@ -37,8 +39,11 @@ if TYPE_CHECKING:  # pandas is imported where a log is read (it takes a while to
 __all__ = [
     "CYCLE_COLUMNS",
     "CYCLE_COLUMNS_V1",
+    "CYCLE_COLUMNS_V2",
     "CYCLE_DTYPES",
     "POSE_COLUMNS",
+    "ENCODER_COLUMNS",
+    "DELAY_COLUMNS",
     "CycleRecord",
     "CycleLog",
     "summary_path_for",
@@ -88,8 +93,26 @@ CYCLE_COLUMNS_V1: tuple[str, ...] = (
 POSE_COLUMNS: tuple[str, ...] = ("true_x", "true_y", "true_heading")
 """The mock supervisor's true pose at the end of the cycle (mm, mm, degrees CCW from +x); empty without one."""
 
-CYCLE_COLUMNS: tuple[str, ...] = CYCLE_COLUMNS_V1 + POSE_COLUMNS
+CYCLE_COLUMNS_V2: tuple[str, ...] = CYCLE_COLUMNS_V1 + POSE_COLUMNS
+"""The columns of the logs with the true pose, before the encoders and delays; :func:`read_cycle_log` reads them."""
+
+ENCODER_COLUMNS: tuple[str, ...] = ("enc_left", "enc_right")
+"""The position counters (``H``, pulses, signed 32-bit) read in the cycle; empty when the cycle did not read them."""
+
+DELAY_COLUMNS: tuple[str, ...] = ("link_delay_s", "sensing_to_action_s")
+"""Robot seconds from the ``N`` reply's arrival (``link_delay_s``), and from the robot's reading of its sensors
+(``sensing_to_action_s``), to the ``D`` command reaching the robot; empty in a cycle that sent no speeds after an
+``N`` (:mod:`harness.cycle`)."""
+
+CYCLE_COLUMNS: tuple[str, ...] = CYCLE_COLUMNS_V2 + ENCODER_COLUMNS + DELAY_COLUMNS
 """Columns of the cycle CSV, in order (docs/harness.md, "The log")."""
+
+#: Every header a cycle log was written with, and the columns its rows lack (read as empty cells).
+_HEADERS: dict[tuple[str, ...], tuple[str, ...]] = {
+    CYCLE_COLUMNS: (),
+    CYCLE_COLUMNS_V2: ENCODER_COLUMNS + DELAY_COLUMNS,
+    CYCLE_COLUMNS_V1: POSE_COLUMNS + ENCODER_COLUMNS + DELAY_COLUMNS,
+}
 
 CYCLE_DTYPES: dict[str, str] = {
     "epoch": "int64",
@@ -106,6 +129,8 @@ CYCLE_DTYPES: dict[str, str] = {
     "keys": "int64",
     "note": "str",
     **{c: "float64" for c in POSE_COLUMNS},
+    **{c: "Int64" for c in ENCODER_COLUMNS},
+    **{c: "float64" for c in DELAY_COLUMNS},
 }
 """The pandas dtype of each column in :func:`load_cycle_log` (the nullable ``Int64`` and ``boolean`` where a
 cell may be empty: no IR reading in a procedure cycle, no holding state before the first reading)."""
@@ -120,7 +145,8 @@ class CycleRecord:
     (serial traffic and the network), ``serial_s`` the part spent in serial transactions, ``jitter_s`` how
     late the cycle started against its schedule. ``overrun`` is true when ``work_s`` exceeded the period.
     ``true_pose`` is the mock supervisor's (x mm, y mm, heading degrees) read once at the end of the cycle,
-    None on a real robot.
+    None on a real robot. ``encoders`` the position counters read in the cycle (None: not read);
+    ``link_delay_s`` / ``sensing_to_action_s`` the cycle's sensing-to-action delays (None: no ``D`` sent).
     """
 
     epoch: int
@@ -145,6 +171,9 @@ class CycleRecord:
     keys: int = 0
     note: str = ""
     true_pose: Optional[tuple[float, float, float]] = None
+    encoders: Optional[tuple[int, int]] = None
+    link_delay_s: Optional[float] = None
+    sensing_to_action_s: Optional[float] = None
 
     def row(self) -> list[str]:
         """The CSV cells, in :data:`CYCLE_COLUMNS` order."""
@@ -153,6 +182,7 @@ class CycleRecord:
         st = self.states if self.states is not None else (None, None)
         sp = self.speeds if self.speeds is not None else (None, None)
         pose = self.true_pose if self.true_pose is not None else (None, None, None)
+        enc = self.encoders if self.encoders is not None else (None, None)
         cells: list[Any] = [
             self.epoch,
             self.step,
@@ -180,6 +210,10 @@ class CycleRecord:
             _num(pose[0], 3),
             _num(pose[1], 3),
             _num(pose[2], 3),
+            enc[0],
+            enc[1],
+            _num(self.link_delay_s),
+            _num(self.sensing_to_action_s),
         ]
         return ["" if c is None else str(c) for c in cells]
 
@@ -257,7 +291,8 @@ class CycleLog:
 
 def _read_cells(path: PathLike) -> dict[str, np.ndarray]:
     """The cells of a cycle CSV by column of :data:`CYCLE_COLUMNS` (object arrays of str, '' when empty),
-    read by pandas with the csv module's quoting; a log with the old header gets empty pose cells."""
+    read by pandas with the csv module's quoting; a log with an older header gets empty cells for the columns
+    it lacks."""
     import pandas as pd
 
     try:
@@ -275,12 +310,9 @@ def _read_cells(path: PathLike) -> dict[str, np.ndarray]:
     if not records.size:
         raise HarnessError(f"{path}: empty cycle log")
     header = tuple(records[0]) if len(records) else ()
-    if header == CYCLE_COLUMNS:
-        columns, missing = CYCLE_COLUMNS, ()
-    elif header == CYCLE_COLUMNS_V1:
-        columns, missing = CYCLE_COLUMNS_V1, POSE_COLUMNS
-    else:
+    if header not in _HEADERS:
         raise HarnessError(f"{path}: not a cycle log (unexpected header)")
+    columns, missing = header, _HEADERS[header]
     faults = []  # (record number, fault)
     for skipped in skipped_records:
         fault = (
@@ -307,8 +339,9 @@ def read_cycle_log(path: PathLike) -> list[dict[str, str]]:
     """The rows of a cycle CSV as dicts with every key of :data:`CYCLE_COLUMNS`, the cells as text (for tests;
     :func:`load_cycle_log` gives typed columns for analysis).
 
-    Checks the header: the current one, or the first logs' (:data:`CYCLE_COLUMNS_V1`, no pose columns), whose
-    rows get empty ``true_x``, ``true_y``, ``true_heading`` cells. Anything else is refused, and so is a row
+    Checks the header: the current one, or an older one (:data:`CYCLE_COLUMNS_V1`: no pose, encoder or delay
+    columns; :data:`CYCLE_COLUMNS_V2`: no encoder or delay columns), whose rows get empty cells for the columns
+    they lack. Anything else is refused, and so is a row
     with too few or too many cells (:class:`HarnessError`, one line naming the file and the line).
     """
     cells = _read_cells(path)
@@ -323,8 +356,8 @@ def load_cycle_log(path: PathLike) -> "pd.DataFrame":
     cycle), the readings, states and speeds nullable ``Int64`` (``<NA>`` in procedure cycles), ``overrun``
     ``bool``, ``holding`` nullable ``boolean``, ``keys`` ``int64`` (empty = 0), the text columns strings
     ('' when empty; ``commands`` and the event columns are ``;``-separated, e.g.
-    ``frame["commands"].str.split(";")``). A log with the old header (:data:`CYCLE_COLUMNS_V1`) gets NaN
-    pose columns.
+    ``frame["commands"].str.split(";")``). A log with an older header (:data:`CYCLE_COLUMNS_V1`,
+    :data:`CYCLE_COLUMNS_V2`) gets NaN (``<NA>``) in the columns it lacks.
 
     Raises:
         HarnessError: one line naming the file (and the line): missing, not a cycle log, a row with a

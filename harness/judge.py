@@ -8,14 +8,27 @@ person sees. Two judges, with the simulator's event vocabulary:
   - *held*: the optical barrier at or above ``barrier_threshold`` (the network's fifth input too);
   - ``pickup_attempt``: each pick-up procedure the harness starts;
   - ``pickup_success`` / ``pickup_nothing``: the barrier read in the first cycle after the procedure;
-  - ``wall_grasp``: a pick-up that got nothing, started with a wall ahead: at least ``wall_ahead_count``
-    of the six front sensors s0..s5 at or above ``wall_ahead`` (a wall is wide; the small target lights
-    one or two of them);
-  - ``release_outside`` / ``release_inside``: decided from the sensors at the release trigger: the head
-    is past a wall only when the body nearly touches the wall it faces squarely, i.e. both front sensors
-    (``min(s2, s3)``) at or above ``release_front``;
-  - ``wall_contact``: an episode starts when a sensor of ``contact_sensors`` reaches ``contact_on`` and
-    ends when all are below ``contact_off`` (the body at a wall; an estimate, see docs/harness.md);
+  - ``wall_grasp``: a pick-up whose arm came down on a wall: the arm's position (``T,1,H,1``, read as the
+    fingers start to close, :meth:`SensorJudge.on_arm`) at or above the floor side of ``arm_rest`` means it
+    reached the floor, short of it (a smaller reading) that the fingers rest on a wall top. Without an arm
+    reading, a pick-up that got nothing, started with a wall ahead: at least ``wall_ahead_count`` of the six
+    front sensors s0..s5 at or above ``wall_ahead`` (a wall is wide; the small target lights one or two);
+  - ``release_outside`` / ``release_inside``: the head is past a wall when the arm, lowered to release,
+    rests on the wall (the arm's position as the fingers open, as above) and at the release trigger the
+    body touched the wall (the last encoder reading stalled, or a contact under way), or both front sensors
+    (``min(s2, s3)``) were at or above ``release_front`` (a wall ahead), or one of them at or above
+    ``release_oblique`` (a wall close at a slant: the other front sensor looks along it). Without an arm
+    reading, the sensors alone: ``min(s2, s3) >= release_front``;
+  - ``wall_contact`` (``contact_source="encoders"``, the default): what a real robot shows at a wall, its
+    wheels stalled. Each encoder reading (``H``, :meth:`SensorJudge.on_encoders`) is compared with the motion
+    the harness commanded since the previous one: when the wheels' common (forward or backward) motion was
+    commanded at ``contact_speed`` or more (mean speed units over the interval) and the counters made less
+    than ``contact_progress`` of it, the wheels stalled (:meth:`JudgeRules.wheel_motion`); an episode starts
+    after ``contact_readings`` consecutive stalled readings and ends at a reading where the wheels moved as
+    commanded (readings with no motion commanded change nothing). With
+    ``contact_source="ir"`` the old estimate: an episode starts when a sensor of ``contact_sensors`` reaches
+    ``contact_on`` and ends when all are below ``contact_off`` (bright sensors; it counts driving close to a
+    wall as contacts, see docs/harness.md);
   - ``target_displaced``: not observable; never judged.
 
 * :class:`OperatorJudge` (``--judge operator``): the same, except that a release is outside only when a
@@ -23,7 +36,8 @@ person sees. Two judges, with the simulator's event vocabulary:
   release procedure ends. The key source is injectable (:class:`KeySource`).
 
 On a mock robot, :class:`TruthRecorder` reads the supervisor's event log beside the judge, and
-:func:`judge_accuracy` compares the two per procedure and per event kind.
+:func:`judge_accuracy` compares the two per procedure and per event kind; :func:`judge_agreement` matches
+every event of the judge with the truth's, kind by kind (:class:`EventRecord`).
 """
 
 from __future__ import annotations
@@ -71,12 +85,18 @@ __all__ = [
     "NoKeys",
     "TruthRecorder",
     "ProcedureRecord",
+    "EventRecord",
+    "CONTACT_SOURCES",
+    "CONTACT_WINDOW_STEPS",
     "judge_accuracy",
+    "judge_agreement",
     "make_judge",
 ]
 
 #: What a judge on a real robot can count (``target_displaced`` cannot be seen from the robot).
 JUDGED_KINDS: tuple[str, ...] = EVENT_KINDS[:-1]
+#: Where the sensor judge takes wall contacts from.
+CONTACT_SOURCES: tuple[str, ...] = ("encoders", "ir")
 
 
 @dataclass(frozen=True)
@@ -89,15 +109,28 @@ class JudgeRules:
 
     barrier_threshold: int = 100
     release_front: int = 40  #: the head is 32.5 mm beyond the body: any wall in view (docs/harness.md)
+    release_oblique: int = 650  #: with the arm on a wall: one front sensor this bright is a wall close at a slant
     wall_ahead: int = 200
     wall_ahead_count: int = 3
     contact_on: int = 1000
     contact_off: int = 700
     contact_sensors: tuple[int, ...] = (0, 1, 2, 3, 4, 5, 6, 7)
     operator_window_steps: int = 20
+    contact_source: str = "encoders"  #: "encoders" (stalled wheels) or "ir" (bright sensors)
+    contact_speed: float = 2.0  #: the wheels' common motion commanded at least this (mean speed units) ...
+    contact_progress: float = 0.5  #: ... stalls when the counters made less than this share of it
+    contact_readings: int = 1  #: consecutive stalled readings that start a contact
+    arm_rest: int = 218  #: an arm reading (T,1,H,1) below this as the fingers move: the arm rests on a wall
 
     def __post_init__(self) -> None:
-        for name in ("barrier_threshold", "release_front", "wall_ahead", "contact_on", "contact_off"):
+        for name in (
+            "barrier_threshold",
+            "release_front",
+            "release_oblique",
+            "wall_ahead",
+            "contact_on",
+            "contact_off",
+        ):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= 1023:
                 raise HarnessError(f"JudgeRules.{name} must be an integer reading 0..1023, got {v!r}")
@@ -113,6 +146,22 @@ class JudgeRules:
         w = self.operator_window_steps
         if isinstance(w, bool) or not isinstance(w, int) or w < 0:
             raise HarnessError(f"JudgeRules.operator_window_steps must be an integer >= 0, got {w!r}")
+        if self.contact_source not in CONTACT_SOURCES:
+            raise HarnessError(
+                f"JudgeRules.contact_source must be one of {', '.join(CONTACT_SOURCES)}, got {self.contact_source!r}"
+            )
+        v = self.contact_speed
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < v <= 127:
+            raise HarnessError(f"JudgeRules.contact_speed must be a speed 0 < v <= 127 (units), got {v!r}")
+        f = self.contact_progress
+        if isinstance(f, bool) or not isinstance(f, (int, float)) or not 0 < f < 1:
+            raise HarnessError(f"JudgeRules.contact_progress must be a share 0 < f < 1, got {f!r}")
+        n = self.contact_readings
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise HarnessError(f"JudgeRules.contact_readings must be an integer >= 1, got {n!r}")
+        a = self.arm_rest
+        if isinstance(a, bool) or not isinstance(a, int) or not 0 <= a <= 255:
+            raise HarnessError(f"JudgeRules.arm_rest must be an arm position 0..255, got {a!r}")
 
     def as_dict(self) -> dict[str, Any]:
         """For the run summary."""
@@ -132,6 +181,29 @@ class JudgeRules:
         """The body nearly touches the wall ahead, so the gripper head is past it."""
         return min(ir[2], ir[3]) >= self.release_front
 
+    def arm_rested(self, arm: int) -> bool:
+        """The arm, sent down, stopped short of the floor (the fingers rest on a wall); larger = lower."""
+        return arm < self.arm_rest
+
+    def wheel_motion(self, commanded: Sequence[float], counted: Sequence[float], span_s: float) -> Optional[bool]:
+        """One encoder reading: True if the wheels stalled, False if they moved as commanded, None if the
+        robot was not commanded to go anywhere.
+
+        The measure is the wheels' common motion, the mean of the two, which moves the body forward or back: a
+        wall stops the body's translation but not its turn (a robot pinned at a wall still turns, one wheel
+        even counting the other way), so it is what a contact shows in. ``commanded``: each wheel's commanded
+        motion since the previous reading (pulses, signed); ``counted``: what its counter made; ``span_s``: the
+        interval (robot seconds; a speed unit is a pulse per 10 ms). Commanded at a mean ``contact_speed`` or
+        more, the wheels stall when their common progress is below ``contact_progress`` of it.
+        """
+        if span_s <= 0:
+            return None
+        want = 0.5 * (float(commanded[0]) + float(commanded[1]))
+        made = 0.5 * (float(counted[0]) + float(counted[1]))
+        if abs(want) / (span_s / 0.01) < self.contact_speed:
+            return None
+        return made * (1.0 if want > 0 else -1.0) < self.contact_progress * abs(want)
+
 
 @dataclass(frozen=True)
 class JudgedEvent:
@@ -149,17 +221,25 @@ class SensorJudge:
     def __init__(self, rules: Optional[JudgeRules] = None) -> None:
         self.rules = rules if rules is not None else JudgeRules()
         self._in_contact = False
+        self._stalled = 0  # consecutive encoder readings with a stalled wheel
         self._pending_pickup: Optional[int] = None
         self._pickup_wall: dict[int, bool] = {}
         self._release_outcome: dict[int, str] = {}
+        self._release_touch: dict[int, bool] = {}
+        self._release_front: dict[int, tuple[int, int]] = {}
+        self._arm: dict[int, int] = {}
 
     # -- epochs ---------------------------------------------------------------------------------------
     def start_epoch(self, epoch: int) -> None:
         """A new epoch: contact state and pending outcomes cleared."""
         self._in_contact = False
+        self._stalled = 0
         self._pending_pickup = None
         self._pickup_wall.clear()
         self._release_outcome.clear()
+        self._release_touch.clear()
+        self._release_front.clear()
+        self._arm.clear()
 
     def end_epoch(self, step: int, barrier: Optional[int]) -> list[JudgedEvent]:
         """Settle what is still pending at the end of an epoch (``barrier``: one last reading, or None)."""
@@ -175,7 +255,7 @@ class SensorJudge:
         out: list[JudgedEvent] = []
         if self._pending_pickup is not None and barrier is not None:
             out += self._pickup_outcome(barrier)
-        if ir is not None:
+        if ir is not None and self.rules.contact_source == "ir":
             r = self.rules
             lit = max(ir[s] for s in r.contact_sensors)
             if not self._in_contact and lit >= r.contact_on:
@@ -185,8 +265,38 @@ class SensorJudge:
                 self._in_contact = False
         return out
 
+    def on_encoders(
+        self, step: int, commanded: Sequence[float], counted: Sequence[float], span_s: float
+    ) -> list[JudgedEvent]:
+        """An encoder reading: the wheels' commanded motion and counted progress since the previous one (pulses),
+        over ``span_s`` robot seconds (see :meth:`JudgeRules.wheel_motion`). Judges wall contacts when
+        ``contact_source`` is ``"encoders"``."""
+        r = self.rules
+        if r.contact_source != "encoders":
+            return []
+        motion = r.wheel_motion(commanded, counted, span_s)
+        if motion is None:
+            return []
+        if not motion:
+            self._stalled = 0
+            self._in_contact = False
+            return []
+        self._stalled += 1
+        if not self._in_contact and self._stalled >= r.contact_readings:
+            self._in_contact = True
+            return [JudgedEvent(WALL_CONTACT)]
+        return []
+
     def on_keys(self, step: int, presses: int) -> list[JudgedEvent]:
         """Key presses since the last cycle (ignored by the sensor judge)."""
+        return []
+
+    def on_arm(self, proc: int, step: int, arm: int) -> list[JudgedEvent]:
+        """The arm's position (``T,1,H,1``) as the fingers start to close (pick-up) or open (release): a
+        pick-up's arm resting on a wall is a wall grasp, counted at once."""
+        self._arm[proc] = int(arm)
+        if proc in self._pickup_wall and self.rules.arm_rested(arm):
+            return [JudgedEvent(WALL_GRASP, proc)]
         return []
 
     # -- procedures -----------------------------------------------------------------------------------
@@ -206,18 +316,28 @@ class SensorJudge:
         if self.rules.held(barrier):
             return [JudgedEvent(PICKUP_SUCCESS, proc)]
         out = [JudgedEvent(PICKUP_NOTHING, proc)]
-        if proc is not None and self._pickup_wall.get(proc):
-            out.insert(0, JudgedEvent(WALL_GRASP, proc))
+        if proc is not None and proc not in self._arm and self._pickup_wall.get(proc):
+            out.insert(0, JudgedEvent(WALL_GRASP, proc))  # no arm reading: the sensors' estimate
         return out
 
     def on_release_start(self, proc: int, step: int, ir: Sequence[int]) -> list[JudgedEvent]:
-        """A release procedure starts (the trigger cycle's IR decides the outcome for this judge)."""
+        """A release procedure starts: the trigger cycle's IR, and whether the body touches a wall (the wheels)."""
         self._release_outcome[proc] = RELEASE_OUTSIDE if self.rules.at_wall_for_release(ir) else RELEASE_INSIDE
+        self._release_touch[proc] = self._in_contact or self._stalled > 0
+        self._release_front[proc] = (int(ir[2]), int(ir[3]))
         return []
 
     def on_release_drop(self, proc: int, step: int) -> list[JudgedEvent]:
-        """The fingers open: the object drops."""
-        return [JudgedEvent(self._release_outcome.pop(proc, RELEASE_INSIDE), proc)]
+        """The fingers open: the object drops (outside or inside, see the module docstring)."""
+        by_ir = self._release_outcome.pop(proc, RELEASE_INSIDE)
+        touch = self._release_touch.pop(proc, False)
+        arm = self._arm.get(proc)
+        if arm is None:
+            return [JudgedEvent(by_ir, proc)]
+        r = self._release_front.pop(proc, (0, 0))
+        oblique = max(r) >= self.rules.release_oblique
+        outside = self.rules.arm_rested(arm) and (touch or oblique or by_ir == RELEASE_OUTSIDE)
+        return [JudgedEvent(RELEASE_OUTSIDE if outside else RELEASE_INSIDE, proc)]
 
     def on_release_end(self, proc: int, step: int) -> list[JudgedEvent]:
         """The release procedure's last step ran."""
@@ -420,6 +540,7 @@ class ProcedureRecord:
     judged: Optional[str] = None
     judged_wall_grasp: bool = False
     truth: list[str] = field(default_factory=list)
+    arm: Optional[int] = None  #: the arm's position (T,1,H,1) as the fingers started to move
 
     def truth_outcome(self) -> Optional[str]:
         """The truth's outcome event of this procedure (None: the mock saw none)."""
@@ -468,3 +589,77 @@ def judge_accuracy(
         "counts": counts,
         "note": "target_displaced is not observable from the robot; the judge never counts it",
     }
+
+
+# ------------------------------------------------------------------------------------------ agreement
+
+#: A judged wall contact agrees with the truth's when it starts within this many cycles of it (either side): the
+#: judge needs ``contact_readings`` readings to call a stall, the truth sees the first tick of a contact.
+CONTACT_WINDOW_STEPS = 10
+
+_PROCEDURE_KINDS = (PICKUP_ATTEMPT, PICKUP_SUCCESS, PICKUP_NOTHING, WALL_GRASP, RELEASE_OUTSIDE, RELEASE_INSIDE)
+
+
+@dataclass(frozen=True)
+class EventRecord:
+    """One event as the judge or the truth counted it: its kind, epoch, cycle and procedure (None: outside any)."""
+
+    kind: str
+    epoch: int
+    step: int
+    procedure: Optional[int] = None
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def judge_agreement(
+    judge_events: Iterable[EventRecord],
+    truth_events: Iterable[EventRecord],
+    procedures: Iterable[ProcedureRecord],
+    *,
+    window_steps: int = CONTACT_WINDOW_STEPS,
+    kinds: Sequence[str] = JUDGED_KINDS,
+) -> dict[str, dict[str, Any]]:
+    """The judge's events against the truth's, kind by kind: which events both counted.
+
+    Pick-up and release events (attempts, successes, failures, wall grasps, releases outside and inside) agree
+    when both sides count that kind for the same procedure; a procedure cut by the end of an epoch is left
+    out on both sides (its outcome would come after the last step). Wall contacts agree when the judge's
+    episode starts within ``window_steps`` cycles of the truth's, in the same epoch (each matched once, in
+    order). Per kind: ``judge``, ``truth``, ``matched`` and ``agreement`` = matched / (judge + truth - matched),
+    the share of the events either side counted that the other counted too (1.0: the same events; None: neither
+    counted any).
+    """
+    procs = {p.id: p for p in procedures}
+    cut = {pid for pid, p in procs.items() if p.end_step is None}
+    window = int(window_steps)
+    judged = [e for e in judge_events if e.procedure not in cut or e.procedure is None]
+    truth = [e for e in truth_events if e.procedure not in cut or e.procedure is None]
+    out: dict[str, dict[str, Any]] = {}
+    for kind in kinds:
+        js = [e for e in judged if e.kind == kind]
+        ts = [e for e in truth if e.kind == kind]
+        if kind in _PROCEDURE_KINDS:
+            jc = Counter(e.procedure for e in js if e.procedure is not None)
+            tc = Counter(e.procedure for e in ts if e.procedure is not None)
+            matched = sum(min(n, tc[p]) for p, n in jc.items())
+        else:
+            matched = 0
+            free = sorted(js, key=lambda e: (e.epoch, e.step))
+            for t in sorted(ts, key=lambda e: (e.epoch, e.step)):
+                hit = next(
+                    (j for j in free if j.epoch == t.epoch and abs(j.step - t.step) <= window),
+                    None,
+                )
+                if hit is not None:
+                    free.remove(hit)
+                    matched += 1
+        union = len(js) + len(ts) - matched
+        out[kind] = {
+            "judge": len(js),
+            "truth": len(ts),
+            "matched": matched,
+            "agreement": round(matched / union, 4) if union else None,
+        }
+    return out

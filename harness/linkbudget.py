@@ -21,6 +21,16 @@ latency timer, 16 ms by default): ``adapter_latency_s``.
 
 A cycle leaves a safe margin when it needs at most ``max_share`` (default half) of the step: the rest is
 for the host (the network, scheduling jitter) and whatever the model leaves out.
+
+**The encoder read.** The wall-contact judge reads the wheels' position counters after ``D``: ``H`` and its
+reply, :data:`ENCODER_READ`, 18 characters with 5-digit counters (the harness zeroes them before each epoch;
+50 s at 10 speed units is 50,000 pulses): 20.6 ms at 9600 baud, 10.3 at 19200, 5.2 at 38400. The harness
+reads it every ``encoder_every`` cycles and puts a due read off to the next cycle when the cycle's work would
+then end past ``encoder_deadline`` (0.9) of the step. With it a cycle needs 28.4 ms at 38400 (fits, safe),
+54.7 at 19200 (fits; above half the step: every 2nd cycle gives 49 % on average) and 107.4 at 9600: more than
+the step, so at 9600 the encoders are read only in cycles with room (no ``D``, and ``N`` replies shorter than
+their 4-digit budget: near a wall most sensors read less than 1000), and fewer readings reach the judge.
+:attr:`LinkBudget.message` says which.
 """
 
 from __future__ import annotations
@@ -33,7 +43,16 @@ from khepera_common.checks import bind
 from khepera_hw.errors import KheperaValueError
 from khepera_hw.settings import SerialSettings
 
-__all__ = ["Exchange", "CYCLE", "DEFAULT_PROCESSING_S", "DEFAULT_MAX_SHARE", "LinkBudget", "cycle_budget"]
+__all__ = [
+    "Exchange",
+    "CYCLE",
+    "ENCODER_READ",
+    "DEFAULT_PROCESSING_S",
+    "DEFAULT_MAX_SHARE",
+    "DEFAULT_ENCODER_DEADLINE",
+    "LinkBudget",
+    "cycle_budget",
+]
 
 _check = bind(HarnessError)
 
@@ -66,10 +85,15 @@ CYCLE: tuple[Exchange, ...] = (
     Exchange("D,-10,10\n", "d\r\n"),
 )
 
+#: The wall-contact judge's read of the position counters, after D: 5-digit counters, one negative.
+ENCODER_READ = Exchange("H\n", "h,-12345,12345\r\n")
+
 #: Robot seconds per command (UNVERIFIED: the mock robot's figure; Player waits 10 ms).
 DEFAULT_PROCESSING_S = 0.0005
 #: The share of the step a cycle may take and still leave a safe margin.
 DEFAULT_MAX_SHARE = 0.5
+#: A due encoder read is put off when the cycle would end past this share of the step (harness.cycle).
+DEFAULT_ENCODER_DEADLINE = 0.9
 
 
 @dataclass(frozen=True)
@@ -85,6 +109,11 @@ class LinkBudget:
     period_s: float
     max_share: float
     commands: tuple[str, ...] = field(default=())
+    encoder_chars: int = 0  # the encoder read (H and its reply); 0: not read
+    encoder_s: float = 0.0  # its line time, processing and adapter latency
+    encoder_every: int = 0  # read every this many cycles (0: never)
+    encoder_deadline: float = DEFAULT_ENCODER_DEADLINE
+    speeds_s: float = 0.0  # the D exchange's part of total_s (a cycle whose speeds did not change skips it)
 
     @property
     def total_s(self) -> float:
@@ -102,6 +131,61 @@ class LinkBudget:
         return self.share <= self.max_share
 
     @property
+    def with_encoders_s(self) -> float:
+        """A cycle that also reads the encoders (the longest)."""
+        return self.total_s + self.encoder_s
+
+    @property
+    def encoders_fit(self) -> bool:
+        """The encoder read fits after D, before ``encoder_deadline`` of the step."""
+        return self.with_encoders_s <= self.encoder_deadline * self.period_s
+
+    @property
+    def encoders_fit_without_speeds(self) -> bool:
+        """It fits in a cycle that sends no D."""
+        return self.with_encoders_s - self.speeds_s <= self.encoder_deadline * self.period_s
+
+    @property
+    def mean_share(self) -> float:
+        """The cycle's mean share of the step with an encoder read every ``encoder_every`` cycles."""
+        extra = self.encoder_s / self.encoder_every if self.encoder_every else 0.0
+        return (self.total_s + extra) / self.period_s
+
+    @property
+    def encoders_message(self) -> str:
+        """One clause: what the encoder read costs and when the harness can make it ('' when not read)."""
+        if not self.encoder_every:
+            return ""
+        every = "every cycle" if self.encoder_every == 1 else f"every {self.encoder_every} cycles"
+        head = (
+            f"the wall-contact judge's encoder read (H, {self.encoder_chars} characters, {every}) adds "
+            f"{self.encoder_s * 1000:.1f} ms: a cycle that reads it needs {self.with_encoders_s * 1000:.1f} ms"
+        )
+        deadline = f"{self.encoder_deadline * 100:.0f} % of the step"
+        if self.encoders_fit:
+            tail = f"{self.mean_share * 100:.0f} % of the step on average"
+            if self.mean_share > self.max_share:
+                k = self.encoder_every
+                while (self.total_s + self.encoder_s / k) / self.period_s > self.max_share and k < 10:
+                    k += 1
+                mean = (self.total_s + self.encoder_s / k) / self.period_s
+                if mean <= self.max_share:
+                    tail += (
+                        f", above {self.max_share * 100:.0f} %; every {k} cycles (encoder_every={k}): "
+                        f"{mean * 100:.0f} %"
+                    )
+            return f"{head}, {tail}"
+        if self.encoders_fit_without_speeds:
+            return (
+                f"{head}, past {deadline}: read only in cycles that send no D (fewer readings for the judge; "
+                "38400 baud reads every cycle)"
+            )
+        return (
+            f"{head}, past {deadline} even without D: read only when the N reply is shorter than its budget "
+            "(fewer readings for the judge; 38400 baud reads every cycle)"
+        )
+
+    @property
     def message(self) -> str:
         """One line for the start of a run: the figure, and a warning with what to do when it is not safe."""
         stop = f"{self.stopbits:g}"
@@ -115,8 +199,9 @@ class LinkBudget:
             f"replies, {self.chars} characters) needs {self.total_s * 1000:.1f} ms of the "
             f"{self.period_s * 1000:.0f} ms step ({'; '.join(parts)})"
         )
+        enc = f"; {self.encoders_message}" if self.encoder_every else ""
         if self.safe:
-            return f"{head}: margin ok"
+            return f"{head}: margin ok{enc}"
         advice = []
         if self.baud < 38400:
             advice.append(
@@ -128,7 +213,7 @@ class LinkBudget:
             advice.append("expect overruns")
         return (
             f"{head}: more than {self.max_share * 100:.0f} % of the step, too little margin, cycles may overrun; "
-            f"{'; '.join(advice)}"
+            f"{'; '.join(advice)}{enc}"
         )
 
 
@@ -142,6 +227,8 @@ def cycle_budget(
     period_s: float = 0.1,
     max_share: float = DEFAULT_MAX_SHARE,
     settings: Optional[SerialSettings] = None,
+    encoder_every: int = 1,
+    encoder_deadline: float = DEFAULT_ENCODER_DEADLINE,
 ) -> LinkBudget:
     """The link budget of one control cycle at ``baud`` (see the module docstring).
 
@@ -153,6 +240,10 @@ def cycle_budget(
             up to 16 ms by default, 1 ms when set so); 0 for a plain serial port.
         period_s: the control step.
         max_share: the share of the step a cycle may take with a safe margin.
+        encoder_every, encoder_deadline: the wall-contact judge's encoder read (:data:`ENCODER_READ`), as the
+            download's ``DownloadConfig`` has them (0: not read). ``chars``, ``line_s``, ``total_s`` and ``safe``
+            are the cycle without it (N, T,1,G, D); ``with_encoders_s``, ``mean_share``, ``encoders_fit`` and
+            the message's last clause add it.
     """
     try:
         line = settings if settings is not None else SerialSettings(baudrate=baud, stopbits=stopbits)
@@ -162,10 +253,14 @@ def cycle_budget(
     adapter_latency_s = _check.check_number("adapter_latency_s", adapter_latency_s, minimum=0.0)
     period_s = _check.check_number("period_s", period_s, positive=True)
     max_share = _check.check_number("max_share", max_share, positive=True)
+    encoder_every = _check.non_negative_int("encoder_every", encoder_every)
+    encoder_deadline = _check.check_number("encoder_deadline", encoder_deadline, positive=True, maximum=1.0)
     exchanges = tuple(exchanges)
     if not exchanges:
         raise HarnessError("link budget: a cycle sends at least one command")
     chars = sum(e.chars for e in exchanges)
+    per_command = processing_s + adapter_latency_s
+    speeds = [e for e in exchanges if e.name == "D"]
     return LinkBudget(
         baud=line.baudrate,
         stopbits=line.stopbits,
@@ -176,4 +271,9 @@ def cycle_budget(
         period_s=period_s,
         max_share=max_share,
         commands=tuple(e.name for e in exchanges),
+        encoder_chars=ENCODER_READ.chars if encoder_every else 0,
+        encoder_s=ENCODER_READ.chars * line.char_time + per_command if encoder_every else 0.0,
+        encoder_every=encoder_every,
+        encoder_deadline=encoder_deadline,
+        speeds_s=sum(e.chars * line.char_time + per_command for e in speeds),
     )

@@ -13,9 +13,13 @@ from evolve.errors import GenomeError
 from harness.cyclelog import (
     CYCLE_COLUMNS,
     CYCLE_COLUMNS_V1,
+    CYCLE_COLUMNS_V2,
+    DELAY_COLUMNS,
+    ENCODER_COLUMNS,
     POSE_COLUMNS,
     CycleLog,
     CycleRecord,
+    load_cycle_log,
     read_cycle_log,
     summary_path_for,
 )
@@ -75,15 +79,15 @@ def test_each_row_is_on_disk_as_soon_as_it_is_written(tmp_path):
     log.close()  # idempotent
 
 
-def test_the_true_pose_goes_in_the_last_three_columns_and_is_empty_without_a_supervisor(tmp_path):
-    assert CYCLE_COLUMNS[-3:] == POSE_COLUMNS == ("true_x", "true_y", "true_heading")
-    assert CYCLE_COLUMNS[:-3] == CYCLE_COLUMNS_V1
+def test_the_true_pose_goes_after_the_first_columns_and_is_empty_without_a_supervisor(tmp_path):
+    assert CYCLE_COLUMNS_V2[-3:] == POSE_COLUMNS == ("true_x", "true_y", "true_heading")
+    assert CYCLE_COLUMNS_V2[:-3] == CYCLE_COLUMNS_V1
     log = CycleLog(tmp_path / "run.csv")
     log.write(CycleRecord(0, 0, t_s=0.0, true_pose=(123.4567891, 45.0, 359.25)))
     log.write(CycleRecord(0, 1, t_s=0.1))  # a real robot: no supervisor, no pose
     log.close()
     header = (tmp_path / "run.csv").read_text().splitlines()[0]
-    assert header.endswith(",note,true_x,true_y,true_heading")
+    assert ",note,true_x,true_y,true_heading," in header
     rows = read_cycle_log(tmp_path / "run.csv")
     assert (rows[0]["true_x"], rows[0]["true_y"], rows[0]["true_heading"]) == ("123.457", "45", "359.25")
     assert (rows[1]["true_x"], rows[1]["true_y"], rows[1]["true_heading"]) == ("", "", "")
@@ -96,13 +100,37 @@ def test_a_log_with_the_old_header_is_still_read_with_empty_pose_cells(tmp_path)
     rows = read_cycle_log(old)
     assert len(rows) == 1 and rows[0]["step"] == "3" and rows[0]["note"] == "a note"
     assert set(rows[0]) == set(CYCLE_COLUMNS) and rows[0]["true_x"] == rows[0]["true_heading"] == ""
+    assert rows[0]["enc_left"] == rows[0]["link_delay_s"] == ""
     # an old-header log whose rows carry the new cells is malformed, and so is a new header with old rows
     old.write_text(",".join(CYCLE_COLUMNS_V1) + "\n" + ",".join(cells + ["1", "2", "3"]) + "\n")
     with pytest.raises(HarnessError, match="line 2: 36 cells, expected 33"):
         read_cycle_log(old)
     old.write_text(",".join(CYCLE_COLUMNS) + "\n" + ",".join(cells) + "\n")
-    with pytest.raises(HarnessError, match="line 2: 33 cells, expected 36"):
+    with pytest.raises(HarnessError, match=f"line 2: 33 cells, expected {len(CYCLE_COLUMNS)}"):
         read_cycle_log(old)
+
+
+def test_a_log_with_the_pose_but_no_encoders_or_delays_is_still_read(tmp_path):
+    assert CYCLE_COLUMNS == CYCLE_COLUMNS_V2 + ENCODER_COLUMNS + DELAY_COLUMNS
+    v2 = tmp_path / "v2.csv"
+    values = {"epoch": "0", "step": "3", "t_s": "0.3", "overrun": "0", "note": "a note", "true_x": "12.5"}
+    values |= {"true_y": "40", "true_heading": "90"}
+    cells = [values.get(c, "") for c in CYCLE_COLUMNS_V2]
+    v2.write_text(",".join(CYCLE_COLUMNS_V2) + "\n" + ",".join(cells) + "\n")
+    rows = read_cycle_log(v2)
+    assert rows[0]["true_x"] == "12.5" and rows[0]["true_heading"] == "90"
+    assert all(rows[0][c] == "" for c in ENCODER_COLUMNS + DELAY_COLUMNS)
+    frame = load_cycle_log(v2)
+    assert list(frame.columns) == list(CYCLE_COLUMNS) and frame[list(ENCODER_COLUMNS)].isna().all().all()
+    # the encoders and delays written by a run come back typed
+    log = CycleLog(tmp_path / "new.csv")
+    log.write(CycleRecord(0, 0, t_s=0.0, encoders=(-5, 2**31 - 1), link_delay_s=0.0123, sensing_to_action_s=0.02))
+    log.write(CycleRecord(0, 1, t_s=0.1))
+    log.close()
+    frame = load_cycle_log(tmp_path / "new.csv")
+    assert frame["enc_left"].tolist()[0] == -5 and frame["enc_right"].tolist()[0] == 2**31 - 1
+    assert frame["link_delay_s"][0] == 0.0123 and frame["sensing_to_action_s"][0] == 0.02
+    assert frame["enc_left"].isna()[1] and frame["link_delay_s"].isna()[1]
 
 
 def test_summary_is_written_beside_the_log_atomically(tmp_path):

@@ -46,6 +46,10 @@ def test_event_vocabulary_is_the_mocks_and_the_simulators():
         ("operator_window_steps", -1),
         ("contact_sensors", (8,)),
         ("contact_sensors", ()),
+        ("contact_source", "bumpers"),
+        ("contact_speed", 0),
+        ("contact_progress", 1.0),
+        ("contact_readings", 0),
     ],
 )
 def test_rules_reject_bad_values_naming_the_field(field, value):
@@ -101,8 +105,8 @@ def test_release_outcome_comes_from_the_sensors_at_the_trigger():
     assert kinds(j.on_release_drop(3, 407)) == ["release_inside"]
 
 
-def test_wall_contact_is_one_event_per_episode_with_hysteresis():
-    j = SensorJudge(JudgeRules(contact_on=1000, contact_off=700))
+def test_ir_wall_contact_is_one_event_per_episode_with_hysteresis():
+    j = SensorJudge(JudgeRules(contact_source="ir", contact_on=1000, contact_off=700))
     j.start_epoch(0)
     seq = [
         QUIET,

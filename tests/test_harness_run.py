@@ -131,7 +131,7 @@ def test_the_network_is_the_simulators_and_the_speeds_its_motor_states(tables, t
     assert checked > 40
 
 
-def test_a_control_cycle_sends_at_most_N_G_and_D_and_skips_an_unchanged_D(tables, tmp_path):
+def test_a_control_cycle_sends_at_most_N_G_D_and_H_and_skips_an_unchanged_D(tables, tmp_path):
     robot, _, _, _, rows = run(tables, tmp_path, random_weights(1, DRIVER)[0], steps=80)
     robot.close()
     last = None
@@ -140,10 +140,13 @@ def test_a_control_cycle_sends_at_most_N_G_and_D_and_skips_an_unchanged_D(tables
             last = None
             continue
         cmds = row["commands"].split(";")
-        assert cmds[:2] == ["N", "T,1,G"] and len(cmds) <= 3
+        # the encoders come last (after the action), every cycle by default
+        assert cmds[:2] == ["N", "T,1,G"] and cmds[-1] == "H" and len(cmds) <= 4
+        assert row["enc_left"] != "" and row["enc_right"] != ""
         speeds = (row["left_speed"], row["right_speed"])
         if last is not None:
-            assert (len(cmds) == 3) == (speeds != last)
+            assert (len(cmds) == 4) == (speeds != last)
+            assert (row["link_delay_s"] != "") == (speeds != last)  # a delay where a D follows the N
         last = speeds
 
 
