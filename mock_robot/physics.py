@@ -443,7 +443,7 @@ class RobotModel:
     def _move_body(self, dl_pulses: float, dr_pulses: float) -> tuple[float, float] | None:
         """Move the body by the two wheels' pulses of this tick (walls and the cylinder may stop it).
 
-        Returns None when the body moved as driven, else the share (0..1) of each wheel's ground travel it made.
+        Returns None when the body moved as driven, else the share of each wheel's ground travel it made.
         """
         cfg = self.config
         base = cfg.mm_per_pulse
@@ -695,16 +695,16 @@ class RobotModel:
 def _wheel_shares(
     dx: float, dy: float, dth: float, h0: float, dl: float, dr: float, wheel_base: float
 ) -> tuple[float, float]:
-    """The share (0..1) of each wheel's intended ground travel (``dl``, ``dr`` mm) that the body's actual move
-    (``dx``, ``dy``, ``dth`` from heading ``h0``) gave it: the arc's length and turn as wheel travels, each
-    clamped to [0, intended] (a wheel is never driven backwards by a wall)."""
+    """Each wheel's ground travel in the body's actual move (``dx``, ``dy``, ``dth`` from heading ``h0``: the arc's
+    length and turn as wheel travels) as a share of the intended one (``dl``, ``dr`` mm). A wall stops the
+    translation, not the turn, so a wheel may travel less, nothing, or even more (the turn's share) or backwards."""
     half = 0.5 * dth
     mid = h0 + half
     chord = dx * math.cos(mid) + dy * math.sin(mid)
     ds = chord / (math.sin(half) / half) if abs(half) > 1e-9 else chord
     out = []
     for want, made in ((dl, ds - 0.5 * dth * wheel_base), (dr, ds + 0.5 * dth * wheel_base)):
-        out.append(1.0 if abs(want) < 1e-12 else min(1.0, max(0.0, made / want)))
+        out.append(1.0 if abs(want) < 1e-12 else made / want)
     return out[0], out[1]
 
 
