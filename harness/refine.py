@@ -12,7 +12,9 @@ merged with the sweep's, weighted by their numbers::
 ``n_sweep`` is the table's own count (the sweep's readings of the pose), or ``sweep_weight`` when given (for a
 table that records no real counts: one imported from an Evorobot ``.sam`` file has ``n = 1`` and std 0 everywhere).
 Cells no log observed are not touched; nor are the cycles with two objects or more in range used (their readings
-mix several cells, and the tables add up what the robot does not quite add), nor those with none.
+mix several cells, and the tables add up what the robot does not quite add), nor those with none, nor the first
+cycles after a pick-up or a release (``skip_after_procedure``, 3 by default: the arm may still be rising, and what
+it reflects into the front sensors is in no table).
 
 The refined tables keep their provenance and gain a ``refinements`` entry (which logs, with their SHA-256, when,
 the command, the weight rule, and the readings each moved cell took), and are written in the table format v1
@@ -99,6 +101,7 @@ def refine_tables(
     *,
     sweep_weight: Optional[int] = None,
     min_readings: int = 1,
+    skip_after_procedure: int = 3,
     command: Optional[str] = None,
 ) -> Refinement:
     """The tables moved towards the robot's readings in the cells the logs observed (see the module doc).
@@ -109,6 +112,9 @@ def refine_tables(
         world: the world the logs ran in (its binning says which cell a pose falls in).
         sweep_weight: the weight of the sweep's mean in every cell, instead of the table's count ``n``.
         min_readings: a cell moves only with at least this many readings from the logs.
+        skip_after_procedure: the first this-many cycles after a pick-up or a release are not used: the arm may
+            still be rising, and what it reflects into the front sensors belongs to no table (the mock's arm
+            takes 1.0 s, 10 cycles, to travel; the paper's world gives its raise 7).
         command: for the provenance (default: this process's command line).
     """
     if not logs:
@@ -116,13 +122,15 @@ def refine_tables(
     if sweep_weight is not None:
         sweep_weight = _check.positive_int("sweep_weight", sweep_weight)
     min_readings = _check.positive_int("min_readings", min_readings)
+    skip_after_procedure = _check.non_negative_int("skip_after_procedure", skip_after_procedure)
     originals = {"wall": tables.wall, "target": tables.target}
     own = {name: _cw_to_own(t) for name, t in originals.items()}
     acc_n = {name: np.zeros(t.shape[:2], dtype=np.int64) for name, t in originals.items()}
     acc_sum = {name: np.zeros(t.shape) for name, t in originals.items()}
     acc_sq = {name: np.zeros(t.shape) for name, t in originals.items()}
     per_log_n = {name: [np.zeros(t.shape[:2], dtype=np.int64) for _ in logs] for name, t in originals.items()}
-    left = {"no object in the tables' range": 0, "two objects or more in range": 0}
+    after = f"within {skip_after_procedure} cycles after a pick-up or release"
+    left = {after: 0, "no object in the tables' range": 0, "two objects or more in range": 0}
     used = 0
     log_entries = []
     for li, log in enumerate(logs):
@@ -130,6 +138,9 @@ def refine_tables(
         objs = objects_in_range(log, tables, world)
         used_here = 0
         for k, cells in enumerate(objs.cells):
+            if log.since_procedure[k] <= skip_after_procedure:
+                left[after] += 1
+                continue
             if len(cells) != 1:
                 left["no object in the tables' range" if not cells else "two objects or more in range"] += 1
                 continue
@@ -194,6 +205,7 @@ def refine_tables(
                 "logs": [{**e, "readings": int(per_log_n[name][i][moved].sum())} for i, e in enumerate(log_entries)],
                 "weight": weights[name],
                 "min_readings": min_readings,
+                "skip_after_procedure": skip_after_procedure,
                 "cells_moved": int(moved.sum()),
                 "readings_used": int(n_log.sum()),
                 "cells": [

@@ -95,6 +95,8 @@ class LogCycles:
         readings: (n, 8) the robot's IR readings (raw 0..1023).
         pose: (n, 3) the true pose at the reading: x mm, y mm, heading degrees CCW from +x.
         target: (n, 2) the target on the floor (mm), NaN where it is not there (held, gone, none in the arena).
+        since_procedure: (n,) cycles since the last cycle of a pick-up or release in the epoch (a large number
+            when there was none): the arm may still be rising in the first cycles after one.
         rows: the log's rows; ``control`` its control cycles with readings; ``left_out`` reason -> cycles.
         pose_source, target_source: where the poses and the target came from (one phrase each).
         world: the world the log's summary names (None without a summary).
@@ -108,6 +110,7 @@ class LogCycles:
     readings: np.ndarray
     pose: np.ndarray
     target: np.ndarray
+    since_procedure: np.ndarray
     rows: int
     control: int
     left_out: dict[str, int]
@@ -188,6 +191,25 @@ def _tracker_poses(
     for k in np.flatnonzero(keep & ~outside):
         out[k] = tracker.pose_at(float(frame["t_s"].iat[k]))
     return out, outside
+
+
+def _since_procedure(frame: "pd.DataFrame") -> np.ndarray:
+    """Per row: cycles since the last earlier cycle of the epoch that ran a procedure (phase neither ``control``
+    nor ``prepare``); ``2**31`` when none did."""
+    none = np.int64(2**31)
+    out = np.full(len(frame), none, dtype=np.int64)
+    steps = frame["step"].to_numpy()
+    epochs = frame["epoch"].to_numpy()
+    busy = ~frame["phase"].isin(["control", "prepare", "end", "placement"]).to_numpy()
+    last, epoch = None, None
+    for k in range(len(frame)):
+        if epochs[k] != epoch:
+            last, epoch = None, epochs[k]
+        if last is not None:
+            out[k] = steps[k] - last
+        if busy[k]:
+            last = steps[k]
+    return out
 
 
 def _targets_from_log(
@@ -310,6 +332,7 @@ def read_log_cycles(
         epoch=frame["epoch"].to_numpy()[keep].astype(np.int64),
         step=frame["step"].to_numpy()[keep].astype(np.int64),
         readings=readings.to_numpy(dtype=float, na_value=np.nan)[keep],
+        since_procedure=_since_procedure(frame)[keep],
         pose=xyh[keep],
         target=txy[keep],
         rows=len(frame),
@@ -400,7 +423,7 @@ def _check_poses(log: LogCycles, world: World) -> None:
         raise HarnessError(f"{log.path}: no usable cycle (every pose overlaps a wall or the target)")
     if drop.any():
         keep = ~drop
-        for name in ("epoch", "step", "readings", "pose", "target"):
+        for name in ("epoch", "step", "readings", "pose", "target", "since_procedure"):
             setattr(log, name, getattr(log, name)[keep])
 
 
@@ -511,12 +534,16 @@ class CheckResult:
             ``mean_error`` (robot - tables), ``rms``, ``robot_mean``, ``tables_mean``.
         per_sensor: one row per sensor and ``all`` (the sensors pooled): ``n``, ``mean_error``, ``rms`` over the
             cycles with an object in range (``in_range_*``) and over every cycle.
+        after_procedure: the error by cycles since a pick-up or release ended (``since``: 1 .. 5, then ``later``
+            for the rest and the cycles of epochs without one): ``n`` cycles, ``rms`` (all sensors), and the mean
+            error of each sensor (``<sensor>_mean_error``); the arm still rising shows in the first rows.
         cycles: the cycles used; ``left_out`` why the others were not (summed over the logs).
         logs: each log's :meth:`LogCycles.as_dict`.
     """
 
     bins: "pd.DataFrame"
     per_sensor: "pd.DataFrame"
+    after_procedure: "pd.DataFrame"
     cycles: int
     left_out: dict[str, int]
     logs: list[dict[str, Any]]
@@ -556,6 +583,7 @@ class CheckResult:
                 "error": "robot reading - tables' prediction, raw units 0..1023",
             },
             "per_sensor": self.per_sensor.to_dict(orient="records"),
+            "after_procedure": self.after_procedure.to_dict(orient="records"),
             "worst": self.worst(top).to_dict(orient="records"),
         }
 
@@ -677,6 +705,15 @@ def check_tables(
                 "rms": rms_all,
             }
         )
+    since = np.concatenate([log.since_procedure for log in logs])
+    after = []
+    for label, mask in [(str(k), since == k) for k in range(1, 6)] + [("later", since > 5)]:
+        e = err[mask]
+        row: dict[str, Any] = {"since": label, "n": int(mask.sum())}
+        row["rms"] = float(np.sqrt(np.mean(e**2))) if e.size else math.nan
+        for s, name in enumerate(names):
+            row[f"{name}_mean_error"] = float(e[:, s].mean()) if e.size else math.nan
+        after.append(row)
     left: dict[str, int] = {}
     for log in logs:
         for k, v in log.left_out.items():
@@ -688,6 +725,7 @@ def check_tables(
     return CheckResult(
         bins=bins,
         per_sensor=pd.DataFrame(per),
+        after_procedure=pd.DataFrame(after),
         cycles=int(err.shape[0]),
         left_out=left,
         logs=[log.as_dict() for log in logs],

@@ -393,6 +393,22 @@ def _say_check(result: Any, top: int) -> None:
             _f(row["rms"]),
         )
     console.print(per)
+    after = result.after_procedure
+    if after.loc[after["since"] != "later", "n"].sum() > 0:
+        table = RichTable(
+            title="after a pick-up or release (the arm may still be rising): mean error by cycles since it ended",
+            title_justify="left",
+        )
+        for col in ("cycles since", "n", "RMS", *result.sensor_names):
+            table.add_column(col, justify="right")
+        for row in after.to_dict(orient="records"):
+            table.add_row(
+                row["since"],
+                str(row["n"]),
+                _f(row["rms"]),
+                *(_f(row[f"{name}_mean_error"], 0) for name in result.sensor_names),
+            )
+        console.print(table)
     worst = result.worst(top)
     bins = RichTable(
         title=f"the {len(worst)} bins where they disagree most (at least {result.min_count} readings; angle: "
@@ -492,6 +508,13 @@ def refine_command(
     min_readings: Annotated[
         int, typer.Option("--min-readings", help="A cell moves only with at least this many readings from the logs.")
     ] = 1,
+    skip_after_procedure: Annotated[
+        int,
+        typer.Option(
+            "--skip-after-procedure",
+            help="Leave out the first N cycles after a pick-up or release (the arm may still be rising).",
+        ),
+    ] = 3,
     force: ForceOption = False,
 ) -> None:
     """Tables moved towards the robot's readings in the cells its logs observed, weighted with the sweep's
@@ -512,7 +535,14 @@ def refine_command(
         cycles = _read_logs(logs, poses, poses_time_offset, target)
         w, notes = resolve_world(cycles, world)
         sim_tables = load_tables(tables.resolve())
-        refinement = refine_tables(cycles, sim_tables, w, sweep_weight=sweep_weight, min_readings=min_readings)
+        refinement = refine_tables(
+            cycles,
+            sim_tables,
+            w,
+            sweep_weight=sweep_weight,
+            min_readings=min_readings,
+            skip_after_procedure=skip_after_procedure,
+        )
         _say_logs(cycles, notes)
         left = ", ".join(f"{v} {k}" for k, v in refinement.cycles_left_out.items()) or "none"
         console.print(

@@ -491,3 +491,35 @@ def test_target_columns_in_a_log_give_the_target_directly():
     xy, unknown, source = _targets_from_log(frame, None, Path("run.csv"))
     assert np.allclose(xy[[0, 2]], [[100.0, 80.0], [450.0, 100.0]]) and np.isnan(xy[1]).all()
     assert not unknown.any() and "target columns" in source
+
+
+def test_the_first_cycles_after_a_procedure_are_counted_and_left_out_of_a_refine(tmp_path, tables):
+    """The arm may still be rising after a pick-up or release: the check shows those cycles apart, the refine
+    leaves out the first ``skip_after_procedure`` of them."""
+    reading = [900, 20, 0, 0, 0, 0, 0, 30]
+    log = CycleLog(tmp_path / "p.csv")
+    log.write(CycleRecord(0, -1, t_s=0.0, phase="prepare"))
+    for k in range(11):
+        busy = 3 <= k <= 5
+        log.write(
+            CycleRecord(
+                0,
+                k,
+                t_s=0.1 * k,
+                work_s=0.001,
+                phase="pickup:lower" if busy else "control",
+                ir=None if busy else reading,
+                true_pose=LEFT_WALL_POSE,
+            )
+        )
+    log.close()
+    log.write_summary(summary_for())
+    cyc, world = cycles_of(tmp_path / "p.csv")
+    assert list(cyc[0].step) == [0, 1, 2, 6, 7, 8, 9, 10]
+    assert list(cyc[0].since_procedure[3:]) == [1, 2, 3, 4, 5] and (cyc[0].since_procedure[:3] > 1000).all()
+    after = check_tables(cyc, tables, world).after_procedure.set_index("since")
+    assert list(after["n"]) == [1, 1, 1, 1, 1, 3]
+    ref = refine_tables(cyc, tables, world)
+    assert ref.cycles_used == 5 and ref.cycles_left_out == {"within 3 cycles after a pick-up or release": 3}
+    assert ref.log_counts["wall"].sum() == 5
+    assert refine_tables(cyc, tables, world, skip_after_procedure=0).cycles_used == 8
