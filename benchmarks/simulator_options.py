@@ -7,6 +7,9 @@ Prints one figure a line, as ``name: value unit``. Each figure is the best of ``
 by 10, so nearly every step senses and moves) x 5 epochs x 500 steps on all numba threads, after a warm-up
 run (which also loads numba's compilation cache, or compiles once). The tables are the embedded defaults
 (measured from the mock robot: they hold a per-pose spread), else the real .sam tables.
+
+A second figure per option is measured in CPU time on one thread (``robot-steps/CPU-s``): on a machine
+other processes share, wall-clock rates mostly measure the sharing, CPU time much less so.
 """
 
 from __future__ import annotations
@@ -36,6 +39,18 @@ OPTIONS: tuple[tuple[str, dict, str], ...] = (
 )
 
 
+def cpu_rate(sim: Simulator, weights, repeats: int) -> float:
+    """Best robot-steps per CPU-second on one thread (time.process_time)."""
+    numba.set_num_threads(1)
+    best = 0.0
+    for k in range(repeats):
+        t0 = time.process_time()
+        sim.evaluate(weights, epochs=5, steps=500, seed=k + 1)
+        best = max(best, weights.shape[0] * 5 * 500 / (time.process_time() - t0))
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    return best
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--robots", type=int, default=2000, help="controllers per measurement")
@@ -56,6 +71,7 @@ def main() -> None:
         first = time.perf_counter() - t0
         r, _ = rate(sim, weights, threads, args.repeats)
         print(f"simulator, {threads} threads, {label}: {r:.3g} robot-steps/s")
+        print(f"simulator, 1 thread CPU time, {label}: {cpu_rate(sim, weights, args.repeats):.3g} robot-steps/CPU-s")
         if first > 2.0:
             print(f"simulator, {label}, first call (numba compile): {first:.1f} s")
 
