@@ -16,8 +16,9 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(VENV)/bin/khepera demo
 
-## make replicate: the paper's replication in one command (evolve, test in simulation and on the pty mock robot,
-## report); writes out/replication/report.md (docs/replication.md), which gives its time per stage
+## make replicate: the paper's replication in one command, in both placements (worlds evorobot and paper) and both
+## table sets: evolve, test on fresh lives in simulation, 4 lives per individual on the mock robot (1 over a pty,
+## 3 on its virtual clock), the transfer; writes out/replication/report.md (docs/replication.md), with the stage times
 replicate: $(STAMP)
 	$(VENV)/bin/khepera replicate --out out/replication
 

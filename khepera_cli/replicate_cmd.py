@@ -180,6 +180,7 @@ def replicate_command(
     """The paper's replication: evolve, test the best in simulation and on the mock robot, write report.md."""
     from replication import STAGES, ReplicationSettings, machine_info, prepare_replication, replicate_report
     from replication import replicate as replicate_set
+    from replication.markdown import stage_total
 
     with cli_errors():
         settings = ReplicationSettings(
@@ -245,7 +246,7 @@ def replicate_command(
             stages.add_row(
                 r.name,
                 *(f"{r.timings[st]:.1f}" if st in r.timings else "-" for st in STAGES),
-                f"{sum(r.timings.values()):.1f}",
+                f"{stage_total(r):.1f}",
             )
         console.print(stages)
         t = Table(title="replication: means over the replicates, objects per life (robot: mock ground truth)")

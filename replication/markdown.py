@@ -11,12 +11,14 @@ import sys
 from pathlib import Path
 from typing import Any, Mapping, Optional, Sequence
 
+import numpy as np
+
 from evolve.report import METRICS, PAPER
 from khepera_common.files import PathLike, atomic_write_text
 from replication.run import SetResult
 from replication.settings import STAGES, ReplicationError
 
-__all__ = ["machine_info", "portable_command", "replicate_report"]
+__all__ = ["machine_info", "portable_command", "replicate_report", "stage_total"]
 
 
 def portable_command(command: str, out: PathLike) -> str:
@@ -291,6 +293,19 @@ def _transfer_section(res: SetResult) -> list[str]:
             f"the lowest single robot life carried {_lives_cell([fl['lowest_life']])} (paper: every individual at "
             "least 2, in one life).",
         ]
+        by_clock = {}
+        for t in res.robot:
+            for x in t.done:
+                by_clock.setdefault(x.clock, []).append(x.truth.get("release_outside", 0))
+        if len(by_clock) > 1:
+            lines.append(
+                "By clock, objects per life on the robot: "
+                + "; ".join(
+                    f"{len(v)} {'pty' if c == 'pty' else 'virtual-clock'} lives {np.mean(v):.2f}"
+                    for c, v in sorted(by_clock.items())
+                )
+                + " (the pty lives meet the host's timing: overruns below)."
+            )
     lines.append("")
     return lines
 
@@ -380,6 +395,11 @@ def _worlds_section(results: Sequence[SetResult]) -> list[str]:
     return lines
 
 
+def stage_total(result: SetResult) -> float:
+    """The seconds of a table set and world's stages."""
+    return sum(result.timings.get(st, 0.0) for st in STAGES)
+
+
 def world_default(results: Sequence[SetResult]) -> str:
     """The replication's default world: the first of its settings' worlds (by name)."""
     return results[0].world
@@ -454,15 +474,23 @@ def replicate_report(
     ]
     for n in notices:
         lines.append(f"- notice: {n}")
-    lines += ["", "Time per stage (seconds):", ""]
+    lines += [
+        "",
+        "Time per stage, seconds (and the CPU seconds of this process and its children in it: on a machine "
+        "shared with other work the time grows, the CPU seconds hardly):",
+        "",
+    ]
     lines.append("| table set / world | " + " | ".join(STAGES) + " | total |")
     lines.append("|" + "---|" * (len(STAGES) + 2))
     for r in results:
-        lines.append(
-            f"| {r.name} | "
-            + " | ".join(f"{r.timings[st]:.1f}" if st in r.timings else "-" for st in STAGES)
-            + f" | {sum(r.timings.values()):.1f} |"
-        )
+        cells = []
+        for st in STAGES:
+            cpu = r.timings.get(f"cpu: {st}")
+            cells.append(
+                "-" if st not in r.timings else f"{r.timings[st]:.1f}" + (f" ({cpu:.0f})" if cpu is not None else "")
+            )
+        cpu_total = sum(r.timings.get(f"cpu: {st}", 0.0) for st in STAGES)
+        lines.append(f"| {r.name} | " + " | ".join(cells) + f" | {stage_total(r):.1f} ({cpu_total:.0f}) |")
     lines.append("")
     overruns = sum(r.pty_timing()["overruns"] for r in results)
     cycles = sum(r.pty_timing()["cycles"] for r in results)

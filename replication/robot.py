@@ -470,13 +470,24 @@ def run_lives(
 
 @contextlib.contextmanager
 def timed_stage(observer: Any, label: str, stage: str, total: int, timings: dict[str, float]) -> Any:
-    """A stage for :func:`run_lives`: tells ``observer`` it started and ended, and records its seconds."""
+    """A stage for :func:`run_lives`: tells ``observer`` it started and ended, and records its seconds in
+    ``timings[stage]`` and the CPU seconds this process and its finished children used meanwhile in
+    ``timings["cpu: " + stage]`` (on a machine shared with other work the first grows, the second hardly)."""
     observer.stage_started(label, stage, total)
-    t0 = time.monotonic()
+    t0, c0 = time.monotonic(), cpu_seconds()
     info = {"detail": ""}
     yield info
     timings[stage] = round(time.monotonic() - t0, 3)
+    timings[f"cpu: {stage}"] = round(cpu_seconds() - c0, 3)
     observer.stage_done(label, stage, timings[stage], info["detail"])
+
+
+def cpu_seconds() -> float:
+    """CPU seconds (user + system) of this process and of its children that have ended."""
+    import resource
+
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
 
 
 def _as_done(futures: dict[Future, LifeTask]) -> Any:

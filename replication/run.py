@@ -423,10 +423,9 @@ def replicate(
         timings=timings,
         stage=_stage,
     )
-    transfer = _transfer(run, genome_paths, robot, s)
-
     figures: list[Path] = []
     with _stage(obs, name, "figures", 5, timings) as info:
+        transfer = _transfer(run, genome_paths, robot, s)
         stats = [read_stats(run.replicate_dir(k) / "stats.csv") for k in range(s.replicates)]
         figures += plot_curves(stats, directory)
         obs.stage_advanced(name, "figures", 3)

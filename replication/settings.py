@@ -20,7 +20,8 @@ __all__ = [
 ]
 
 STAGES: tuple[str, ...] = ("evolution", "simulation test", "robot: virtual clock", "robot: pty", "figures")
-"""The stages of :func:`replicate`, in order (the progress display and the report's timings name them)."""
+"""The stages of :func:`replicate`, in order (the progress display and the report's timings name them); the
+transfer is computed in the figures stage."""
 
 PAPER_ROBOT: dict[str, Any] = {
     "best_released_outside": 6,

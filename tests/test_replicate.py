@@ -30,6 +30,10 @@ from harness.errors import HarnessError
 from conftest import REPO
 from support import one_error_line, sam_sweeps_of
 
+#: the tiny replication (two worlds, three robot lives per individual) takes about 30 s on an idle 2-core machine,
+#: several times that on one busy with other work; it runs in the first test that takes it
+pytestmark = pytest.mark.timeout(600)
+
 KINDS = (
     "pickup_attempt",
     "pickup_success",
@@ -302,7 +306,7 @@ def test_the_report_says_how_it_was_made_and_the_real_set_takes_the_mock_motor_t
     for label, world in runs:
         sha = json.loads((out / label / world / "run" / "run.json").read_text())["tables"]["sha256"]
         assert f"`{label}` sha256 `{sha}`" in report
-        stages = r" \| ".join([r"\d+\.\d"] * 6)
+        stages = r" \| ".join([r"\d+\.\d \(\d+\)"] * 6)  # seconds (CPU seconds) per stage, and the total
         assert re.search(rf"\| {label}/{world} \| {stages} \|", report)
     assert re.search(r"over the pty at time scale 20: \d+ of 240 cycles overran", report.replace(",", ""))
     if samples is None:
