@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import shutil
 from dataclasses import dataclass
@@ -39,6 +40,17 @@ class Preparation:
 
 
 _SAM_FILES = (("wall.sam", "wall"), ("small.sam", "target"))
+
+
+def _reproducible(table: Any, name: str) -> Any:
+    """The imported table with a provenance that depends on the sweep alone (its file name and SHA-256), not on
+    when, where or by which command it was imported: the same sweeps give the same file, and so the same
+    fingerprint, in every replication (a genome evolved on them is found to match)."""
+    prov = dict(table.provenance)
+    source = dict(prov.get("source") or {})
+    source["file"] = name
+    prov.update({"source": source, "date": "", "host": "", "command": "khepera replicate (calibration.sam.import_sam)"})
+    return dataclasses.replace(table, provenance=prov)
 
 
 def _check_out(out: Path, force: bool, labels: Sequence[str]) -> None:
@@ -136,7 +148,7 @@ def prepare_replication(
         else:
             try:
                 for name, obj in _SAM_FILES:
-                    imported[obj] = import_sam(samples / name, object=obj)
+                    imported[obj] = _reproducible(import_sam(samples / name, object=obj), name)
             except ValueError as exc:
                 raise ReplicationError(" ".join(str(exc).split())) from None
     labels = ["mock"] + (["real"] if samples is not None else [])
