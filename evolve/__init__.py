@@ -1,4 +1,4 @@
-"""Evolution of the paper's controller: genome, GA, fitness, runs, reports.
+"""Evolution in the simulator: experiment files, genomes, the GA, CMA-ES and the OpenAI-ES, fitness, runs, reports.
 
 Quick start::
 
@@ -12,13 +12,18 @@ Quick start::
     from evolve import load_genome
     genome = load_genome("runs/try/rep00/best.json")   # genome.weights -> simulator.Simulator.evaluate
 
+    from evolve import load_experiment                  # an experiment file (TOML) -> a RunSpec
+    spec = load_experiment("evolve/experiments/paper.toml").run_spec()
+
 See docs/evolution.md for the GA, the fitness, the files and every choice.
 """
 
-from evolve.config import FitnessWeights, GAConfig
+from evolve.architecture import ControllerSpec
+from evolve.config import CMAConfig, FitnessWeights, GAConfig, OpenAIESConfig
 from evolve.errors import CheckpointError, ConfigError, EvolveError, GenomeError
 from evolve.evaluator import make_evaluator
-from evolve.fitness import COMPONENTS, PENALTIES, Fitness, score
+from evolve.experiment import Experiment, load_experiment
+from evolve.fitness import COMPONENTS, PENALTIES, Fitness, fitness_of, obstacle_avoidance, score
 from evolve.genome import Genome, decode_genes, encode_weights, load_genome
 from evolve.run import GenerationReport, Run, RunSpec, load_stats, read_stats
 from evolve.sources import resolve_tables, resolve_world
@@ -35,7 +40,14 @@ __all__ = [
     "COMPONENTS",
     "PENALTIES",
     "CheckpointError",
+    "CMAConfig",
     "ConfigError",
+    "ControllerSpec",
+    "Experiment",
+    "OpenAIESConfig",
+    "fitness_of",
+    "load_experiment",
+    "obstacle_avoidance",
     "EvolveError",
     "Fitness",
     "FitnessWeights",

@@ -49,6 +49,7 @@ __all__ = [
     "genes_to_bits",
     "bits_to_genes",
     "load_genome",
+    "require_paper_network",
     "PLAIN_WEIGHTS_HINT",
 ]
 
@@ -360,6 +361,18 @@ def load_genome(path: PathLike) -> Genome:
     except json.JSONDecodeError as exc:
         raise GenomeError(f"{where}: not valid JSON (line {exc.lineno}: {exc.msg})") from None
     return _from_dict(data, where)
+
+
+def require_paper_network(genome: Genome, where: str, command: str) -> None:
+    """Refuse, in one line, a genome of another network than the paper's perceptron, for a command that runs
+    only that one (it would otherwise run the weights through the wrong inputs or layout)."""
+    paper = _paper()
+    if genome.architecture != paper:
+        raise GenomeError(
+            f"{where}: a genome of a {genome.architecture.describe()}; {command} runs the paper's perceptron only "
+            f"(the input/output mapping {', '.join(paper.inputs)} -> {', '.join(paper.outputs)}); "
+            "khepera report tests other networks in the simulator"
+        )
 
 
 def _need(data: Mapping[str, Any], key: str, kind: type, where: str) -> Any:

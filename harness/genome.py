@@ -98,9 +98,10 @@ def load_harness_genome(path: PathLike) -> HarnessGenome:
         evolve.errors.GenomeError: the file is missing, malformed, of another version or architecture (one
             line naming the file and the fault).
     """
-    from evolve.genome import load_genome
+    from evolve.genome import load_genome, require_paper_network
 
     genome = load_genome(path)
+    require_paper_network(genome, str(path), "the download harness")
     prov = dict(genome.provenance)
     return HarnessGenome(
         weights=np.asarray(genome.weights, dtype=float),

@@ -93,7 +93,7 @@ def _load_tables(tables: Optional[Path]):
 def weights_from_argument(genome: str, seed: int) -> tuple[np.ndarray, str]:
     """The 24 weights named by the GENOME argument ('random', 'fixed' or a genome file, read and checked by
     :func:`evolve.genome.load_genome`, as ``khepera download`` reads it) and a one-line description of them."""
-    from evolve.genome import load_genome
+    from evolve.genome import load_genome, require_paper_network
     from simulator import FIXED_WEIGHTS, SimulatorError, random_weights
 
     if genome == "random":
@@ -103,7 +103,9 @@ def weights_from_argument(genome: str, seed: int) -> tuple[np.ndarray, str]:
     path = Path(genome)
     if not path.is_file():
         raise SimulatorError(f"{genome}: not 'random', 'fixed' or an existing genome file")
-    return np.asarray(load_genome(path).weights, dtype=float), f"weights from {path}"
+    loaded = load_genome(path)
+    require_paper_network(loaded, str(path), "khepera simulate")
+    return np.asarray(loaded.weights, dtype=float), f"weights from {path}"
 
 
 def simulate_command(

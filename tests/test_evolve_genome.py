@@ -227,3 +227,24 @@ def test_real_genes_and_other_architectures_round_trip(tmp_path: Path):
     path.write_text(json.dumps(data))
     with pytest.raises(GenomeError, match=r"weights\[0\]"):
         load_genome(path)
+
+
+def test_commands_that_run_only_the_papers_perceptron_refuse_another_network_in_one_line(tmp_path: Path):
+    """khepera simulate and the download harness run PAPER only so far: a genome of another network (even one
+    with 24 parameters, the inputs in another order) is refused, never run through the paper's inputs."""
+    from typer.testing import CliRunner
+
+    from harness.genome import load_harness_genome
+    from khepera_cli.main import app
+
+    from support import one_error_line
+
+    reordered = Architecture(inputs=tuple(reversed(PAPER.inputs)))
+    assert reordered.n_parameters == N_PARAMETERS
+    path = Genome(genes=GENES, architecture=reordered).save(tmp_path / "g.json")
+    with pytest.raises(GenomeError, match="the download harness runs the paper's perceptron only") as info:
+        load_harness_genome(path)
+    assert str(info.value).startswith(str(path)) and "\n" not in str(info.value)
+    line = one_error_line(CliRunner().invoke(app, ["simulate", str(path), "--epochs", "1", "--steps", "5"]))
+    assert str(path) in line and "khepera simulate runs the paper's perceptron only" in line
+    assert load_harness_genome(_genome().save(tmp_path / "paper.json")).weights.shape == (24,)
