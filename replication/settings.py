@@ -120,12 +120,12 @@ class ReplicationSettings:
         _positive_int("trials", self.trials)
         _positive_int("epochs", self.epochs)
         _positive_int("steps", self.steps)
-        _positive_int("robot-lives", self.robot_lives, 100)
+        _positive_int("lives", self.robot_lives, 100)
         _positive_int("robots-at-once", self.robots_at_once, 100)
         non_negative_int("--pty-lives", self.pty_lives, error=ReplicationError)
         if self.pty_lives > self.robot_lives:
             raise ReplicationError(
-                f"--pty-lives {self.pty_lives}: more than --robot-lives {self.robot_lives} (the pty lives are "
+                f"--pty-lives {self.pty_lives}: more than --lives {self.robot_lives} (the pty lives are "
                 "the first of the robot lives)"
             )
         if self.workers is not None:

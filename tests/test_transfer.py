@@ -148,8 +148,8 @@ def test_replication_settings_refuse_what_cannot_run(tmp_path):
     assert ReplicationSettings().worlds == ("evorobot", "paper")
     assert ReplicationSettings(worlds="paper").worlds == ("paper",)
     for kw, message in (
-        ({"pty_lives": 5}, "more than --robot-lives 4"),
-        ({"robot_lives": 0}, "--robot-lives must be a positive integer"),
+        ({"pty_lives": 5}, "more than --lives 4"),
+        ({"robot_lives": 0}, "--lives must be a positive integer"),
         ({"worlds": ("paper", "paper")}, "two worlds named 'paper'"),
         ({"worlds": ("nowhere",)}, "--world nowhere"),
         ({"worlds": ()}, "at least one world"),
