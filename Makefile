@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo replicate test lint format test-slow test-all bench tables clean
+.PHONY: demo replicate architectures test lint format test-slow test-all bench tables clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -21,6 +21,12 @@ demo: $(STAMP)
 ## 3 on its virtual clock), the transfer; writes out/replication/report.md (docs/replication.md), with the stage times
 replicate: $(STAMP)
 	$(VENV)/bin/khepera replicate --out out/replication
+
+## make architectures: the paper's section 6 comparison: its perceptron against a hidden layer (5-4-4), an Elman
+## layer (5-4-4) and more sensors (9-4, 9-4-4), evolve/experiments/architectures/*.toml, 10 replicates x 300
+## generations each (runs in out/architectures/, resumed if interrupted); writes docs/architectures/report.md
+architectures: $(STAMP)
+	$(VENV)/bin/khepera architectures --runs out/architectures --out docs/architectures
 
 ## make test: install the test dependencies and run the whole (fast) suite
 test: $(STAMP)

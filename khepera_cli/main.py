@@ -6,6 +6,7 @@ import typer
 
 from khepera_cli import (
     animate_cmd,
+    architectures_cmd,
     calibrate_cmd,
     doctor_cmd,
     download_cmd,
@@ -41,6 +42,7 @@ app.command("compare")(download_cmd.compare_command)
 app.command("placement-sheet")(sheet_cmd.placement_sheet_command)
 app.command("animate")(animate_cmd.animate_command)
 app.command("replicate")(replicate_cmd.replicate_command)
+app.command("architectures")(architectures_cmd.architectures_command)
 app.command("demo")(demo_cmd.demo_command)
 
 
