@@ -5,8 +5,10 @@ virtual clock, the line at 38400 baud) for each mock seed, with the supervisor p
 judge's events are matched with the supervisor's (``harness.judge.judge_agreement``: pick-ups and releases by
 procedure, wall contacts within 10 cycles) and pooled over the runs. Agreement per kind = events both counted /
 events either counted. Printed twice: with today's judge on today's mock (wall contacts from stalled wheels,
-the mock's wheels stalling at a wall) and, labelled ``before``, with the judge and mock of before (wall contacts
-from bright IR sensors, the wheels spinning freely at a wall: ``contact_source="ir"``, ``blocked_slip=1``).
+the mock's wheels stalling at a wall, wall grasps and releases with the arm's position) and, labelled
+``before``, with the judge and mock of before (wall contacts from bright IR sensors, wall grasps and releases
+from the IR alone, the wheels spinning freely at a wall: ``contact_source="ir"``, ``read_arm=False``,
+``blocked_slip=1``).
 
 The controllers: the genomes given with ``--genome`` (default: the ten evolved genomes in
 ``benchmarks/data/judge-genomes/``, best individuals of the replication at 0f685bf, see its README), plus
@@ -15,8 +17,10 @@ but seldom release.
 
 Part 2, ``--releases N`` (default 300, 0 skips it): scripted releases on ``mock://``: the robot holds the
 cylinder, faces the right-hand wall at a random gap (0..45 mm) and angle (+-60 deg), reads its sensors, lowers
-the arm and opens; the truth's ``release_outside`` against the judge's rule ``min(s2, s3) >= release_front``,
-for the default threshold and a few others.
+the arm, reads the arm's position and opens; the truth's ``release_outside`` against the judge's rule (the arm
+resting on the wall and a wall ahead or close at a slant: ``JudgeRules``; the touch by the wheels is not
+scripted) and against the sensors alone, ``min(s2, s3) >= release_front``, for the default threshold and a few
+others. ``--no-downloads`` skips part 1.
 
 Prints one figure a line, as ``name: value unit``.
 """
@@ -47,12 +51,17 @@ from simulator.world import World  # noqa: E402
 #: (label, mock:// keys, judge rules)
 SETUPS = (
     ("", "", JudgeRules()),
-    ("before (IR contacts, wheels spinning at a wall), ", "&blocked_slip=1", JudgeRules(contact_source="ir")),
+    (
+        "before (IR only, wheels spinning at a wall), ",
+        "&blocked_slip=1",
+        JudgeRules(contact_source="ir", read_arm=False),
+    ),
 )
 
 
 def scripted_releases(n: int, seed: int) -> np.ndarray:
-    """(n, 2): min(s2, s3) before the release, and 1 when the truth says it fell outside."""
+    """(n, 4): min(s2, s3) and max(s2, s3) before the release, the arm's position as the fingers open, and 1
+    when the truth says it fell outside."""
     rng = np.random.default_rng(seed)
     rows = []
     with Khepera.open(f"mock://?seed={seed}") as robot:
@@ -79,13 +88,14 @@ def scripted_releases(n: int, seed: int) -> np.ndarray:
             ir = robot.read_proximity()
             before = len(sup.events())
             g.arm_down()
-            clock.sleep(0.9)
+            clock.sleep(0.7)  # the harness's release: 7 steps of lowering, then the arm is read and the fingers open
+            arm = g.read_arm_position()
             g.open()
             clock.sleep(0.6)
             g.arm_up()
             clock.sleep(0.9)
             outside = any(e["kind"] == "release_outside" for e in sup.events()[before:])
-            rows.append((min(ir[2], ir[3]), float(outside)))
+            rows.append((min(ir[2], ir[3]), max(ir[2], ir[3]), arm, float(outside)))
     return np.asarray(rows)
 
 
@@ -136,13 +146,14 @@ def main() -> None:
     ap.add_argument("--epochs", type=int, default=5, help="epochs of 500 steps per download")
     ap.add_argument("--releases", type=int, default=300, help="scripted releases (0: skip)")
     ap.add_argument("--seed", type=int, default=5, help="seed of the scripted releases")
+    ap.add_argument("--no-downloads", action="store_true", help="only the scripted releases")
     args = ap.parse_args()
     tables = load_tables(None)  # the embedded default tables: the random genomes' motor states
     genomes = controllers(args.genome, args.random)
     evolved = sum(1 for g in genomes if not g.path.startswith("random_weights"))
     print(f"# controllers: {evolved} evolved, {len(genomes) - evolved} random", file=sys.stderr)
     with tempfile.TemporaryDirectory() as tmp:
-        for label, keys, rules in SETUPS:
+        for label, keys, rules in () if args.no_downloads else SETUPS:
             summaries = []
             for genome in genomes:
                 for mock_seed in range(args.mock_seeds):
@@ -161,13 +172,31 @@ def main() -> None:
                 )
     if args.releases:
         rows = scripted_releases(args.releases, args.seed)
-        truth = rows[:, 1] > 0.5
-        default = JudgeRules().release_front
+        truth = rows[:, 3] > 0.5
+        r = JudgeRules()
+        default = r.release_front
         print(f"judge, scripted releases outside in the sample: {100 * truth.mean():.1f} %")
+        rested = rows[:, 2] < r.arm_rest
+        judged = rested & ((rows[:, 0] >= r.release_front) | (rows[:, 1] >= r.release_oblique))
+        print(
+            f"judge, scripted release outcome agreement, the arm on the wall and the sensors (default): "
+            f"{100 * (judged == truth).mean():.1f} % (outside judged inside {int((truth & ~judged).sum())}, "
+            f"inside judged outside {int((~truth & judged).sum())}, of {len(truth)})"
+        )
+        for kind, t, j in (("release_outside", truth, judged), ("release_inside", ~truth, ~judged)):
+            both = int((t & j).sum())
+            union = int((t | j).sum())
+            print(
+                f"judge agreement, scripted releases, {kind}: {100 * both / max(1, union):.1f} % "
+                f"({both} of {union} events; judge {int(j.sum())}, truth {int(t.sum())})"
+            )
         for th in sorted({default, 20, 40, 100, 200, 450}):
             agree = ((rows[:, 0] >= th) == truth).mean()
             label = " (default)" if th == default else ""
-            print(f"judge, scripted release outcome agreement, min(s2,s3) >= {th}{label}: {100 * agree:.1f} %")
+            print(
+                f"judge, scripted release outcome agreement, sensors alone, min(s2,s3) >= {th}{label}: "
+                f"{100 * agree:.1f} %"
+            )
 
 
 if __name__ == "__main__":

@@ -179,8 +179,10 @@ class PhaseStep:
     commands: tuple[tuple[Any, ...], ...] = ()
 
 
-def pickup_plan(world: World, backoff_speed: int, arm_down: int, arm_up: int) -> list[PhaseStep]:
-    """The pick-up procedure, step by step, with the simulator's step counts (``world.pickup``)."""
+def pickup_plan(world: World, backoff_speed: int, arm_down: int, arm_up: int, read_arm: bool = True) -> list[PhaseStep]:
+    """The pick-up procedure, step by step, with the simulator's step counts (``world.pickup``); ``read_arm``:
+    read the arm's position for the judge as the fingers start to close."""
+    arm: tuple[tuple[Any, ...], ...] = (("A",),) if read_arm else ()
     pu = world.pickup
     steps: list[PhaseStep] = []
     for k in range(pu.backoff_steps):
@@ -188,7 +190,7 @@ def pickup_plan(world: World, backoff_speed: int, arm_down: int, arm_up: int) ->
     for k in range(pu.lower_steps):
         steps.append(PhaseStep("pickup:lower", (("D", 0, 0), ("E", arm_down)) if k == 0 else ()))
     for k in range(pu.close_steps):
-        steps.append(PhaseStep("pickup:close", (("A",), ("F", True)) if k == 0 else ()))
+        steps.append(PhaseStep("pickup:close", arm + (("F", True),) if k == 0 else ()))
     for k in range(pu.raise_steps):
         cmds: tuple[tuple[Any, ...], ...] = ()
         if k == 0:
@@ -202,14 +204,15 @@ def pickup_plan(world: World, backoff_speed: int, arm_down: int, arm_up: int) ->
     return steps
 
 
-def release_plan(world: World, arm_down: int, arm_up: int) -> list[PhaseStep]:
+def release_plan(world: World, arm_down: int, arm_up: int, read_arm: bool = True) -> list[PhaseStep]:
     """The release procedure, step by step, with the simulator's step counts (``world.release``)."""
+    arm: tuple[tuple[Any, ...], ...] = (("A",),) if read_arm else ()
     re_ = world.release
     steps: list[PhaseStep] = []
     for k in range(re_.lower_steps):
         steps.append(PhaseStep("release:lower", (("D", 0, 0), ("E", arm_down)) if k == 0 else ()))
     for k in range(re_.open_steps):
-        steps.append(PhaseStep("release:open", (("A",), ("F", False)) if k == 0 else ()))
+        steps.append(PhaseStep("release:open", arm + (("F", False),) if k == 0 else ()))
     for k in range(re_.raise_steps):
         steps.append(PhaseStep("release:raise", (("E", arm_up),) if k == 0 else ()))
     if re_.lower_steps == 0:
@@ -406,8 +409,9 @@ class DownloadRun:
             if pu.backoff_steps
             else 0
         )
-        self._pickup_plan = pickup_plan(world, self.backoff_speed, self.arm_down, self.arm_up)
-        self._release_plan = release_plan(world, self.arm_down, self.arm_up)
+        read_arm = config.rules.read_arm
+        self._pickup_plan = pickup_plan(world, self.backoff_speed, self.arm_down, self.arm_up, read_arm)
+        self._release_plan = release_plan(world, self.arm_down, self.arm_up, read_arm)
         self._term = robot.settings.terminator_bytes
         self._rng = np.random.default_rng(config.seed)
         # the start poses follow the world's rules only (any complete table set gives the same ones)

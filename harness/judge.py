@@ -118,9 +118,10 @@ class JudgeRules:
     operator_window_steps: int = 20
     contact_source: str = "encoders"  #: "encoders" (stalled wheels) or "ir" (bright sensors)
     contact_speed: float = 2.0  #: the wheels' common motion commanded at least this (mean speed units) ...
-    contact_progress: float = 0.5  #: ... stalls when the counters made less than this share of it
+    contact_progress: float = 0.7  #: ... stalls when the counters made less than this share of it
     contact_readings: int = 1  #: consecutive stalled readings that start a contact
     arm_rest: int = 218  #: an arm reading (T,1,H,1) below this as the fingers move: the arm rests on a wall
+    read_arm: bool = True  #: read the arm's position in the procedures (False: wall grasps and releases by the IR)
 
     def __post_init__(self) -> None:
         for name in (
@@ -162,6 +163,8 @@ class JudgeRules:
         a = self.arm_rest
         if isinstance(a, bool) or not isinstance(a, int) or not 0 <= a <= 255:
             raise HarnessError(f"JudgeRules.arm_rest must be an arm position 0..255, got {a!r}")
+        if not isinstance(self.read_arm, bool):
+            raise HarnessError(f"JudgeRules.read_arm must be true or false, got {self.read_arm!r}")
 
     def as_dict(self) -> dict[str, Any]:
         """For the run summary."""

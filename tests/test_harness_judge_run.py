@@ -144,3 +144,19 @@ def test_robot_side_time_splits_the_round_trip_by_bytes():
     assert robot_side_time(1.0, 1.3, 2, 4) == pytest.approx(1.1)
     assert robot_side_time(1.0, 1.0, 9, 3) == 1.0
     assert robot_side_time(2.0, 3.0, 0, 0) == 2.5
+
+
+def test_read_arm_false_sends_no_arm_reading_and_the_judge_falls_back_to_the_sensors(tables, tmp_path):
+    from harness.cycle import pickup_plan, release_plan
+
+    cmds = [c[0] for step in pickup_plan(WORLD, 12, 249, 180) for c in step.commands]
+    assert cmds.count("A") == 1 and cmds.index("A") == cmds.index("F") - 1  # read just before closing
+    assert "A" not in [c[0] for step in pickup_plan(WORLD, 12, 249, 180, read_arm=False) for c in step.commands]
+    assert "A" not in [c[0] for step in release_plan(WORLD, 249, 180, read_arm=False) for c in step.commands]
+    picker = random_weights(1, 2)[0]  # fires the pick-up again and again
+    s, rows = download(tables, tmp_path, picker, "mock://?seed=3", steps=120)
+    assert any("T,1,H,1" in r["commands"] for r in rows) and all(p["arm"] is not None for p in s["procedures"][:-1])
+    s, rows = download(tables, tmp_path, picker, "mock://?seed=3", steps=120, rules=JudgeRules(read_arm=False))
+    assert not any("T,1,H,1" in r["commands"] for r in rows) and all(p["arm"] is None for p in s["procedures"])
+    with pytest.raises(HarnessError, match="read_arm"):
+        JudgeRules(read_arm=1)
