@@ -95,6 +95,8 @@ class ReplicationSettings:
             packaged world's name (``evorobot``: the target's centre at least 120 mm from the walls, as in
             Evorobot*; ``paper``: 20 mm) or a world file; the harness places the robot and the targets on the
             mock robot by the same world's rules.
+        world: the default world (set: the first of ``worlds``); given alone (``world="paper"``), the one world
+            run.
         robot_lives: lives per individual on the robot (life k starts where the simulator's seed S + k does).
         pty_lives: how many of them (the first) run over a pty in scaled real time; the others run on the
             in-process mock's virtual clock.
@@ -110,6 +112,7 @@ class ReplicationSettings:
     epochs: int = 5
     steps: int = 500
     worlds: tuple[str, ...] = DEFAULT_WORLDS
+    world: Optional[str] = None
     robot_lives: int = 4
     pty_lives: int = 1
     robots_at_once: int = 10
@@ -133,18 +136,18 @@ class ReplicationSettings:
         non_negative_int("--seed", self.seed, error=ReplicationError)
         check_number("--time-scale", self.time_scale, positive=True, error=ReplicationError)
         worlds = (self.worlds,) if isinstance(self.worlds, str) else tuple(self.worlds)
+        if self.world is not None:  # one world given as ``world=`` (as before there were several)
+            worlds = (self.world,) if tuple(worlds) == DEFAULT_WORLDS else worlds
+            if self.world not in worlds:
+                raise ReplicationError(f"--world {self.world}: not among the worlds {', '.join(worlds)}")
         if not worlds:
             raise ReplicationError("--world: give at least one world")
         object.__setattr__(self, "worlds", worlds)
+        object.__setattr__(self, "world", worlds[0] if self.world is None else self.world)
         names = [world_name(w) for w in worlds]
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
             raise ReplicationError(f"--world: two worlds named {dup[0]!r} (each world gets a folder by its name)")
-
-    @property
-    def world(self) -> str:
-        """The default world (the first of :attr:`worlds`)."""
-        return self.worlds[0]
 
     @property
     def life_steps(self) -> int:
