@@ -364,15 +364,20 @@ def load_genome(path: PathLike) -> Genome:
 
 
 def require_paper_network(genome: Genome, where: str, command: str) -> None:
-    """Refuse, in one line, a genome of another network than the paper's perceptron, for a command that runs
-    only that one (it would otherwise run the weights through the wrong inputs or layout)."""
-    paper = _paper()
-    if genome.architecture != paper:
-        raise GenomeError(
-            f"{where}: a genome of a {genome.architecture.describe()}; {command} runs the paper's perceptron only "
-            f"(the input/output mapping {', '.join(paper.inputs)} -> {', '.join(paper.outputs)}); "
-            "khepera report tests other networks in the simulator"
-        )
+    """Refuse, in one line, a genome ``command`` cannot run (it would otherwise run wrong weights).
+
+    The name is historical: ``khepera simulate`` and the download harness ran the paper's perceptron only.
+    Both now run every :class:`simulator.network.Architecture` through
+    :class:`simulator.network.NetworkController` (the simulator's own code), so what is refused is a genome
+    whose decoded weights that network cannot take (a wrong count, or not finite).
+    """
+    from simulator.errors import SimulatorError
+    from simulator.network import check_parameters
+
+    try:
+        check_parameters(genome.weights, genome.architecture)
+    except SimulatorError as exc:
+        raise GenomeError(f"{where}: {command} cannot run this genome: {exc}") from None
 
 
 def _need(data: Mapping[str, Any], key: str, kind: type, where: str) -> Any:

@@ -60,7 +60,7 @@ def simulate_genome(
     threshold = genome.threshold
     if threshold is not None and threshold != world.controller.threshold:
         world = world.override({"controller.threshold": threshold})
-    sim = Simulator(tables, world, n_robots=1)
+    sim = Simulator(tables, world, n_robots=1, architecture=genome.architecture)
     res = sim.evaluate(genome.weights[None, :], epochs=epochs, steps=steps, seed=seed, stream_ids=[0])
     totals = {k: int(res.events[0, :, j].sum()) for j, k in enumerate(EVENT_KINDS)}
     per_epoch = [{k: int(res.events[0, e, j]) for j, k in enumerate(EVENT_KINDS)} for e in range(epochs)]

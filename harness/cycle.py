@@ -1,10 +1,15 @@
 """Run an evolved controller on the robot: the download harness.
 
-The host runs the paper's perceptron in the robot's 100 ms control loop, paced by the link's clock
+The host runs the genome's network (any :class:`simulator.network.Architecture`: the paper's perceptron, a
+hidden layer, an Elman layer) in the robot's 100 ms control loop, paced by the link's clock
 (``robot.link.clock``: virtual on ``mock://``, real and possibly scaled on a serial port or pty)::
 
-    every 100 ms:  N  (8 IR)  ->  T,1,G (barrier)  ->  network (simulator.controller)  ->  D,l,r  ->  H
+    every 100 ms:  N  (8 IR)  ->  [O (8 ambient)]  ->  [T,1,G (barrier)]  ->  network  ->  D,l,r  ->  H
                    (D is skipped when the speeds did not change)
+
+``O`` is read only when the network has an ``ambient*`` input; ``T,1,G`` only when the world uses the gripper
+(``gripper.present``; the obstacle world does not: the network's barrier input then reads 0, as in the
+simulator's world without a target, and no pick-up or release ever runs).
 
 ``H`` reads the wheels' position counters for the wall-contact judge (:meth:`harness.judge.SensorJudge.on_encoders`:
 a wheel commanded to move whose counter does not follow is stalled, the robot is at a wall). It comes after
@@ -19,8 +24,10 @@ command reaching the robot (``link_delay_s``) and from the robot's reading of it
 delay stands for). When the robot got a command, or sent a reply, is estimated from the transaction's round trip
 split by bytes (:func:`robot_side_time`: the command's bytes are on the line first, the reply's after).
 
-The network is :class:`simulator.controller.PerceptronController` - the simulator's own code - and a wheel
-output picks a state of the motor table the genome was evolved on; its speed (Khepera units) is sent.
+The network is :class:`simulator.network.NetworkController` - the simulator's own code, one per run, reset
+(its Elman context cleared) at each epoch start - and a wheel output picks a state of the motor table the
+genome was evolved on; its speed (Khepera units) is sent. Its ``holding`` input is the harness's holding
+state (the barrier read against the judge's threshold).
 A trigger starts a procedure that takes the simulator's number of 100 ms steps per phase
 (``World.pickup`` / ``World.release``), the trigger cycle being its first step::
 
@@ -45,6 +52,8 @@ from __future__ import annotations
 import contextlib
 import datetime as _dt
 import logging
+import math
+import time
 from collections import Counter
 from dataclasses import asdict, dataclass, field
 from typing import Any, Optional, Protocol, Sequence
@@ -75,7 +84,10 @@ from harness.setup import motor_states
 from khepera_common.checks import bind
 from khepera_hw.commands import BASE, GRIPPER
 from khepera_hw.errors import ConnectionLostError, KheperaError, PortError
-from simulator.controller import PerceptronController, observation_from_readings
+from simulator.controller import observation_from_readings
+from simulator.errors import SimulatorError
+from simulator.network import OUTPUT_NAMES, NetworkController, ambient_from_readings
+from simulator.sim import AVOIDANCE_TERMS
 from simulator.tables import SimTables, load_tables
 from simulator.world import World
 
@@ -380,8 +392,13 @@ class DownloadRun:
         observer: Optional[HarnessObserver] = None,
         context: Optional[dict[str, Any]] = None,
     ) -> None:
-        if robot.gripper is None:
-            raise HarnessError(f"{robot.name}: the robot has no gripper turret; the controller needs it")
+        self.uses_gripper = bool(world.gripper.present)
+        self.uses_target = bool(world.target.present)
+        if robot.gripper is None and self.uses_gripper:
+            raise HarnessError(
+                f"{robot.name}: the robot has no gripper turret; the world {world.name!r} uses it "
+                "(gripper.present true)"
+            )
         self.robot = robot
         self.genome = genome
         self.tables = tables
@@ -399,10 +416,29 @@ class DownloadRun:
         self.judge: SensorJudge = make_judge(config.judge, config.rules)
         speeds_left, speeds_right = motor_states(genome, tables)
         threshold = genome.threshold if genome.threshold is not None else world.controller.threshold
-        self.controller = PerceptronController(genome.weights, speeds_left, speeds_right, threshold=threshold)
-        self.controller.act(np.zeros(9))  # compile / load the network now, not in the first cycle
-        gs = robot.gripper.settings
-        self.arm_up, self.arm_down = gs.arm_up, gs.arm_down
+        try:
+            self.controller = NetworkController(
+                genome.architecture,
+                genome.weights,
+                len(speeds_left),
+                len(speeds_right),
+                threshold,
+                speeds_left=speeds_left,
+                speeds_right=speeds_right,
+            )
+            # compile / load the network now, not in the first cycle
+            self.controller.act(np.zeros(9), ambient=np.ones(8) if genome.architecture.needs_ambient else None)
+        except SimulatorError as exc:
+            raise HarnessError(f"{genome.path or 'genome'}: {exc}") from None
+        self.controller.reset()
+        self.needs_ambient = genome.architecture.needs_ambient
+        # the obstacle-avoidance terms' speed scale: the motor table's highest |speed| (the simulator's)
+        self._v_max = float(max(np.abs(speeds_left).max(), np.abs(speeds_right).max()))
+        if self._v_max <= 0:
+            raise HarnessError("motor states: every wheel speed is 0, so no state moves the robot")
+        self.avoidance: list[dict[str, float]] = []  # per epoch: the obstacle-avoidance sums (harness.scoring)
+        gs = robot.gripper.settings if robot.gripper is not None else None
+        self.arm_up, self.arm_down = (gs.arm_up, gs.arm_down) if gs is not None else (0, 0)
         pu = world.pickup
         self.backoff_speed = (
             abs(robot.units.mm_s_to_speed(pu.backoff_mm / (pu.backoff_steps * config.period_s)))
@@ -463,6 +499,7 @@ class DownloadRun:
         self.safety: dict[str, Any] = {}
         self.last_record: Optional[CycleRecord] = None
         self._t_run0 = 0.0
+        self._t0_unix: Optional[float] = None
         self._started = ""
 
     # -- the wire: each command timed and named ------------------------------------------------------
@@ -483,6 +520,9 @@ class DownloadRun:
             if kind == "G":
                 rec.commands.append("T,1,G")
                 return g.read_barrier()
+            if kind == "O":
+                rec.commands.append("O")
+                return robot.read_ambient()
             if kind == "D":
                 text = f"D,{cmd[1]},{cmd[2]}"
                 rec.commands.append(text)
@@ -651,28 +691,52 @@ class DownloadRun:
         ok, ir = self._try(rec, ("N",))
         if not ok:
             return False
-        ok, barrier = self._try(rec, ("G",))
-        if not ok:
-            return False
+        ambient = None
+        if self.needs_ambient:
+            ok, raw = self._try(rec, ("O",))
+            if not ok:
+                return False
+            ambient = ambient_from_readings([int(v) for v in raw])
+        if self.uses_gripper:
+            ok, barrier = self._try(rec, ("G",))
+            if not ok:
+                return False
+        else:
+            barrier = None  # not read: no gripper in this world (the network's barrier input reads 0)
         ir = [int(v) for v in ir]
-        holding = self.rules.held(barrier)
+        holding = self.rules.held(barrier) if barrier is not None else False
         rec.ir, rec.barrier, rec.holding = ir, barrier, holding
         self._judged(rec, self.judge.on_reading(self.step, ir, barrier))
-        act = self.controller.act(observation_from_readings(ir, holding))
-        rec.outputs = [float(v) for v in act.outputs]
+        obs = observation_from_readings(ir, holding)
+        act = self.controller.act(obs, holding=holding, ambient=ambient)
+        by_name = dict(zip(self.controller.architecture.outputs, act.outputs, strict=True))
+        rec.outputs = [float(by_name[o]) if o in by_name else None for o in OUTPUT_NAMES]
         rec.states = (act.left_index, act.right_index)
-        if act.pickup and not holding:
+        if self.uses_gripper and act.pickup and not holding:
             self._start_procedure("pickup", rec, ir)
+            self._add_avoidance(0.0, 0.0, float(obs[:8].max()))  # a procedure step: V = dv = 0
             return self._procedure_step(rec, barrier)
-        if act.release and holding:
+        if self.uses_gripper and act.release and holding:
             self._start_procedure("release", rec, ir)
+            self._add_avoidance(0.0, 0.0, float(obs[:8].max()))
             return self._procedure_step(rec, barrier)
         speeds = (int(round(act.left_speed)), int(round(act.right_speed)))
         rec.speeds = speeds
+        vl, vr = act.left_speed / self._v_max, act.right_speed / self._v_max
+        self._add_avoidance(0.5 * (abs(vl) + abs(vr)), 0.5 * abs(vl - vr), float(obs[:8].max()))
         if speeds != self.speeds:
             sent, _ = self._try(rec, ("D", *speeds))
             return sent
         return True
+
+    def _add_avoidance(self, v: float, dv: float, i: float) -> None:
+        """One step's obstacle-avoidance terms (the simulator's definitions: V and dv from the commanded states'
+        speeds over the motor table's highest |speed|, i the highest IR of the reading the command came from)."""
+        acc = self.avoidance[-1]
+        acc["wheel_speed_sum"] += v
+        acc["wheel_difference_sum"] += dv
+        acc["ir_max_sum"] += i
+        acc["avoidance_sum"] += v * (1.0 - math.sqrt(dv)) * (1.0 - i)
 
     def _cycle(self, scheduled: float) -> float:
         """One control cycle starting now; returns the next cycle's scheduled start."""
@@ -682,7 +746,7 @@ class DownloadRun:
         self._cycle_n = None
         if self.proc is None and not self._pending:
             ok = self._control(rec)
-        else:
+        elif self.uses_gripper:
             ok_g, barrier = self._try(rec, ("G",))
             rec.barrier = barrier
             if barrier is not None:
@@ -690,6 +754,8 @@ class DownloadRun:
             self._judged(rec, self.judge.on_reading(self.step, None, barrier))
             ok = self._procedure_step(rec, barrier) if self.proc is not None else self._flush_pending(rec)
             ok = ok and ok_g
+        else:  # a world without the gripper runs no procedure: only commands a failure left pending
+            ok = self._flush_pending(rec)
         self._read_encoders(rec, start)  # after the action: it never delays D (a failed read is not a lost cycle)
         self._cycle_n = None  # an N's delay counts only for a D of its own cycle
         end_work = clock.monotonic()
@@ -748,6 +814,9 @@ class DownloadRun:
             new = self.truth.poll()
             pose = self.truth.pose()
             rec.true_pose = (float(pose["x"]), float(pose["y"]), float(pose["heading"]))
+            obj = self.supervisor.object_state()
+            if obj.get("state") == "floor":
+                rec.true_target = (float(obj["x"]), float(obj["y"]))
             for ev in new:
                 kind = ev["kind"]
                 rec.truth_events.append(kind)
@@ -806,6 +875,8 @@ class DownloadRun:
             return self._safe_commands(t)
 
     def _safe_commands(self, t: bytes) -> dict[str, bool]:
+        if self.robot.gripper is None:
+            return {"motors_stopped": self._best_effort(BASE["D"], b"D,0,0" + t)}
         return {
             "motors_stopped": self._best_effort(BASE["D"], b"D,0,0" + t),
             "gripper_open": self._best_effort(GRIPPER["D"], b"T,1,D,0" + t),
@@ -815,8 +886,9 @@ class DownloadRun:
     def _prepare_epoch(self, epoch: int) -> None:
         self.epoch = epoch
         rec = CycleRecord(epoch, -1, t_s=self.clock.monotonic() - self._t_run0, phase="prepare")
-        clean = self.fingers_closed is False and self.arm_is_up is True and self.speeds == (0, 0)
-        for cmd in (("D", 0, 0), ("F", False), ("E", self.arm_up)):
+        has_gripper = self.robot.gripper is not None
+        clean = self.speeds == (0, 0) and (not has_gripper or (self.fingers_closed is False and self.arm_is_up is True))
+        for cmd in (("D", 0, 0), ("F", False), ("E", self.arm_up)) if has_gripper else (("D", 0, 0),):
             for _ in range(self.config.max_lost_cycles):
                 ok, _ = self._try(rec, cmd)
                 if ok:
@@ -840,6 +912,8 @@ class DownloadRun:
             self._enc_wait = self.config.encoder_every - 1  # read in the first cycle
             self._try(rec, ("Z",))
         self.judge.start_epoch(epoch)
+        self.controller.reset()  # the Elman context starts at zero, as in the simulator's reset
+        self.avoidance.append({name: 0.0 for name in AVOIDANCE_TERMS})
         self.judge_counts.append(Counter())
         self.truth_counts.append(Counter())
         self.holding_steps.append(0)
@@ -859,8 +933,11 @@ class DownloadRun:
         rec = CycleRecord(self.epoch, self.config.steps, t_s=self.clock.monotonic() - self._t_run0, phase="end")
         if self.speeds != (0, 0):
             self._try(rec, ("D", 0, 0))
-        ok, barrier = self._try(rec, ("G",))
-        rec.barrier = barrier
+        if self.uses_gripper:
+            ok, barrier = self._try(rec, ("G",))
+            rec.barrier = barrier
+        else:
+            ok, barrier = True, 0
         self._judged(rec, self.judge.end_epoch(self.step, barrier if ok else None))
         # what happens after the last step (a procedure cut short finishing its motion) counts for neither
         if self.truth is not None:
@@ -902,6 +979,7 @@ class DownloadRun:
         exit code from ``summary["status"]``.
         """
         self._t_run0 = self.clock.monotonic()
+        self._t0_unix = time.time()
         self._started = _dt.datetime.now().isoformat(timespec="seconds")
         self.status, self.message = "running", ""
         try:
@@ -943,7 +1021,12 @@ class DownloadRun:
         if n == 0:
             return None
         result = observed_result(
-            counts[:n], self.holding_steps[:n], self.busy_steps[:n], self.config.steps, self.config.seed
+            counts[:n],
+            self.holding_steps[:n],
+            self.busy_steps[:n],
+            self.config.steps,
+            self.config.seed,
+            avoidance=self.avoidance[:n],
         )
         fit = score_result(result, self.genome.provenance)
         if counts is self.truth_counts:
@@ -971,11 +1054,13 @@ class DownloadRun:
             "status": self.status,
             "message": self.message,
             "started": self._started,
+            "t0_unix": self._t0_unix,
             "ended": _dt.datetime.now().isoformat(timespec="seconds"),
             **self.context,
             "genome": {
                 "path": self.genome.path,
                 "weights": self.genome.weights.tolist(),
+                "architecture": self.genome.architecture.to_dict(),
                 "threshold": self.controller.threshold,
                 "run_manifest": str(self.genome.run_manifest) if self.genome.run_manifest else None,
                 "provenance": self.genome.provenance,
@@ -999,7 +1084,10 @@ class DownloadRun:
                 "release": [s.phase for s in self._release_plan],
                 "backoff_speed": self.backoff_speed,
             },
+            "uses_gripper": self.uses_gripper,
+            "uses_target": self.uses_target,
             "epochs_done": epochs_done,
+            "avoidance_terms": [dict(a) for a in self.avoidance[:epochs_done]],
             "steps_done": self.steps_done,
             "per_epoch": self.per_epoch,
             "judge_events": judge_totals,

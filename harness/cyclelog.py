@@ -8,11 +8,13 @@ crash loses at most the cycle under way; the summary is rewritten atomically at 
 Cells: numbers as plain decimals; lists (commands, events) joined with ``;``; empty where a value does not
 apply (no IR reading in a procedure cycle, no ground truth on a real robot).
 
-Columns were added at the end of the header twice, and :func:`read_cycle_log` still reads the older logs, giving
+Columns were added at the end of the header three times, and :func:`read_cycle_log` still reads the older logs, giving
 their rows empty cells for what they lack: ``true_x``, ``true_y``, ``true_heading`` (mm, mm, degrees; the mock
 supervisor's pose at the end of the cycle; missing in :data:`CYCLE_COLUMNS_V1` logs), then ``enc_left``,
 ``enc_right`` (the position counters read with ``H`` in the cycle) and ``link_delay_s``, ``sensing_to_action_s`` (the
-sensing-to-action delays of the cycle, see :mod:`harness.cycle`; missing in :data:`CYCLE_COLUMNS_V2` logs).
+sensing-to-action delays of the cycle, see :mod:`harness.cycle`; missing in :data:`CYCLE_COLUMNS_V2` logs), then
+``true_target_x``, ``true_target_y`` (mm; the mock's cylinder at the end of the cycle, empty when it is not on the
+floor or there is no supervisor; missing in :data:`CYCLE_COLUMNS_V3` logs).
 
 The rows are written one by one with the csv module as the robot runs (:meth:`CycleRecord.row` formats a row
 in :data:`CYCLE_COLUMNS` order) and read through pandas: :func:`read_cycle_log` (the cells as text) and
@@ -40,10 +42,12 @@ __all__ = [
     "CYCLE_COLUMNS",
     "CYCLE_COLUMNS_V1",
     "CYCLE_COLUMNS_V2",
+    "CYCLE_COLUMNS_V3",
     "CYCLE_DTYPES",
     "POSE_COLUMNS",
     "ENCODER_COLUMNS",
     "DELAY_COLUMNS",
+    "TARGET_COLUMNS",
     "CycleRecord",
     "CycleLog",
     "summary_path_for",
@@ -104,14 +108,23 @@ DELAY_COLUMNS: tuple[str, ...] = ("link_delay_s", "sensing_to_action_s")
 (``sensing_to_action_s``), to the ``D`` command reaching the robot; empty in a cycle that sent no speeds after an
 ``N`` (:mod:`harness.cycle`)."""
 
-CYCLE_COLUMNS: tuple[str, ...] = CYCLE_COLUMNS_V2 + ENCODER_COLUMNS + DELAY_COLUMNS
+CYCLE_COLUMNS_V3: tuple[str, ...] = CYCLE_COLUMNS_V2 + ENCODER_COLUMNS + DELAY_COLUMNS
+"""The columns of the logs with encoders and delays, before the target's position; :func:`read_cycle_log` reads
+them."""
+
+TARGET_COLUMNS: tuple[str, ...] = ("true_target_x", "true_target_y")
+"""The mock's cylinder (the target) at the end of the cycle (mm, ``supervisor.object_state()``); empty when it is
+not on the floor (held, outside, taken off in a world without a target) or there is no supervisor."""
+
+CYCLE_COLUMNS: tuple[str, ...] = CYCLE_COLUMNS_V3 + TARGET_COLUMNS
 """Columns of the cycle CSV, in order (docs/harness.md, "The log")."""
 
 #: Every header a cycle log was written with, and the columns its rows lack (read as empty cells).
 _HEADERS: dict[tuple[str, ...], tuple[str, ...]] = {
     CYCLE_COLUMNS: (),
-    CYCLE_COLUMNS_V2: ENCODER_COLUMNS + DELAY_COLUMNS,
-    CYCLE_COLUMNS_V1: POSE_COLUMNS + ENCODER_COLUMNS + DELAY_COLUMNS,
+    CYCLE_COLUMNS_V3: TARGET_COLUMNS,
+    CYCLE_COLUMNS_V2: ENCODER_COLUMNS + DELAY_COLUMNS + TARGET_COLUMNS,
+    CYCLE_COLUMNS_V1: POSE_COLUMNS + ENCODER_COLUMNS + DELAY_COLUMNS + TARGET_COLUMNS,
 }
 
 CYCLE_DTYPES: dict[str, str] = {
@@ -131,6 +144,7 @@ CYCLE_DTYPES: dict[str, str] = {
     **{c: "float64" for c in POSE_COLUMNS},
     **{c: "Int64" for c in ENCODER_COLUMNS},
     **{c: "float64" for c in DELAY_COLUMNS},
+    **{c: "float64" for c in TARGET_COLUMNS},
 }
 """The pandas dtype of each column in :func:`load_cycle_log` (the nullable ``Int64`` and ``boolean`` where a
 cell may be empty: no IR reading in a procedure cycle, no holding state before the first reading)."""
@@ -146,7 +160,10 @@ class CycleRecord:
     late the cycle started against its schedule. ``overrun`` is true when ``work_s`` exceeded the period.
     ``true_pose`` is the mock supervisor's (x mm, y mm, heading degrees) read once at the end of the cycle,
     None on a real robot. ``encoders`` the position counters read in the cycle (None: not read);
-    ``link_delay_s`` / ``sensing_to_action_s`` the cycle's sensing-to-action delays (None: no ``D`` sent).
+    ``link_delay_s`` / ``sensing_to_action_s`` the cycle's sensing-to-action delays (None: no ``D`` sent);
+    ``true_target`` the mock's cylinder (x mm, y mm) at the end of the cycle, None when not on the floor or no
+    supervisor. ``outputs`` are the 4 output units in ``y_left, y_right, y_pickup, y_release`` order, None for
+    an output the network does not have.
     """
 
     epoch: int
@@ -174,6 +191,7 @@ class CycleRecord:
     encoders: Optional[tuple[int, int]] = None
     link_delay_s: Optional[float] = None
     sensing_to_action_s: Optional[float] = None
+    true_target: Optional[tuple[float, float]] = None
 
     def row(self) -> list[str]:
         """The CSV cells, in :data:`CYCLE_COLUMNS` order."""
@@ -183,6 +201,7 @@ class CycleRecord:
         sp = self.speeds if self.speeds is not None else (None, None)
         pose = self.true_pose if self.true_pose is not None else (None, None, None)
         enc = self.encoders if self.encoders is not None else (None, None)
+        tgt = self.true_target if self.true_target is not None else (None, None)
         cells: list[Any] = [
             self.epoch,
             self.step,
@@ -214,6 +233,8 @@ class CycleRecord:
             enc[1],
             _num(self.link_delay_s),
             _num(self.sensing_to_action_s),
+            _num(tgt[0], 3),
+            _num(tgt[1], 3),
         ]
         return ["" if c is None else str(c) for c in cells]
 
@@ -339,9 +360,9 @@ def read_cycle_log(path: PathLike) -> list[dict[str, str]]:
     """The rows of a cycle CSV as dicts with every key of :data:`CYCLE_COLUMNS`, the cells as text (for tests;
     :func:`load_cycle_log` gives typed columns for analysis).
 
-    Checks the header: the current one, or an older one (:data:`CYCLE_COLUMNS_V1`: no pose, encoder or delay
-    columns; :data:`CYCLE_COLUMNS_V2`: no encoder or delay columns), whose rows get empty cells for the columns
-    they lack. Anything else is refused, and so is a row
+    Checks the header: the current one, or an older one (:data:`CYCLE_COLUMNS_V1`: no pose, encoder, delay or
+    target columns; :data:`CYCLE_COLUMNS_V2`: no encoder, delay or target columns; :data:`CYCLE_COLUMNS_V3`: no
+    target columns), whose rows get empty cells for the columns they lack. Anything else is refused, and so is a row
     with too few or too many cells (:class:`HarnessError`, one line naming the file and the line).
     """
     cells = _read_cells(path)
@@ -357,7 +378,7 @@ def load_cycle_log(path: PathLike) -> "pd.DataFrame":
     ``bool``, ``holding`` nullable ``boolean``, ``keys`` ``int64`` (empty = 0), the text columns strings
     ('' when empty; ``commands`` and the event columns are ``;``-separated, e.g.
     ``frame["commands"].str.split(";")``). A log with an older header (:data:`CYCLE_COLUMNS_V1`,
-    :data:`CYCLE_COLUMNS_V2`) gets NaN (``<NA>``) in the columns it lacks.
+    :data:`CYCLE_COLUMNS_V2`, :data:`CYCLE_COLUMNS_V3`) gets NaN (``<NA>``) in the columns it lacks.
 
     Raises:
         HarnessError: one line naming the file (and the line): missing, not a cycle log, a row with a

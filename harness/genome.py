@@ -18,7 +18,8 @@ from typing import Any, Mapping, Optional, Union
 import numpy as np
 
 from harness.errors import HarnessError
-from simulator.controller import N_WEIGHTS
+from simulator.errors import SimulatorError
+from simulator.network import PAPER, Architecture, check_parameters
 
 __all__ = ["HarnessGenome", "load_harness_genome", "find_run_manifest"]
 
@@ -30,13 +31,15 @@ class HarnessGenome:
     """What the harness runs.
 
     Attributes:
-        weights: (24,) float64, the layout of :mod:`simulator.controller`.
+        weights: (n_parameters,) float64, the layout of ``architecture`` (:mod:`simulator.network`; the
+            paper's perceptron: 24, the layout of :mod:`simulator.controller`).
         path: the file it was read from ("" when built in memory).
         threshold: trigger threshold of the pick-up and release outputs (None: the world's).
         speeds_left, speeds_right: the motor states the wheel outputs select (Khepera speed units); empty
             when the genome does not record them (then the tables' motor table gives them).
         provenance: the genome's provenance (run, seed, tables and world fingerprints, fitness weights...).
         run_manifest: the run folder's ``run.json`` when the genome lies in a run folder.
+        architecture: the network (:class:`simulator.network.Architecture`; default the paper's perceptron).
     """
 
     weights: np.ndarray
@@ -46,14 +49,26 @@ class HarnessGenome:
     speeds_right: tuple[float, ...] = ()
     provenance: dict[str, Any] = field(default_factory=dict)
     run_manifest: Optional[Path] = None
+    architecture: Architecture = PAPER
 
     def __post_init__(self) -> None:
-        w = np.asarray(self.weights, dtype=float)
-        if w.shape != (N_WEIGHTS,) or not np.all(np.isfinite(w)):
+        where = self.path or "genome"
+        if not isinstance(self.architecture, Architecture):
             raise HarnessError(
-                f"{self.path or 'genome'}: the harness runs {N_WEIGHTS} finite weights, got shape {w.shape}"
+                f"{where}: architecture must be a simulator.network.Architecture, "
+                f"got {type(self.architecture).__name__}"
             )
+        try:
+            w = check_parameters(self.weights, self.architecture)
+        except SimulatorError as exc:
+            raise HarnessError(f"{where}: {exc}") from None
         object.__setattr__(self, "weights", w)
+
+    @property
+    def fitness_kind(self) -> str:
+        """The fitness the genome was evolved for (its provenance's ``fitness_kind``; default ``"paper"``)."""
+        kind = self.provenance.get("fitness_kind")
+        return kind if isinstance(kind, str) else "paper"
 
     def run_record(self) -> Optional[dict[str, Any]]:
         """The parsed ``run.json`` of the genome's run folder, or None."""
@@ -95,13 +110,13 @@ def load_harness_genome(path: PathLike) -> HarnessGenome:
     """Read and check a genome file (by :func:`evolve.genome.load_genome`).
 
     Raises:
-        evolve.errors.GenomeError: the file is missing, malformed, of another version or architecture (one
-            line naming the file and the fault).
+        evolve.errors.GenomeError: the file is missing, malformed or of another version, or its network
+            cannot run on a robot (one line naming the file and the fault).
     """
     from evolve.genome import load_genome, require_paper_network
 
     genome = load_genome(path)
-    require_paper_network(genome, str(path), "the download harness")
+    require_paper_network(genome, str(path), "the download harness")  # refuses only what cannot run
     prov = dict(genome.provenance)
     return HarnessGenome(
         weights=np.asarray(genome.weights, dtype=float),
@@ -111,4 +126,5 @@ def load_harness_genome(path: PathLike) -> HarnessGenome:
         speeds_right=tuple(genome.speeds_right),
         provenance=prov,
         run_manifest=find_run_manifest(path),
+        architecture=genome.architecture,
     )

@@ -1,7 +1,9 @@
 """What one control cycle costs on the serial line, before the run: the link budget.
 
 The download loop sends, every 100 ms step, ``N`` (8 IR readings), ``T,1,G`` (the barrier) and ``D,l,r``
-(the speeds; skipped when they did not change), and waits for each reply before the next command. Each
+(the speeds; skipped when they did not change) - and ``O`` (8 ambient readings) after ``N`` for a network
+with ambient inputs, no ``T,1,G`` in a world without the gripper (:func:`cycle_exchanges`) - and waits for
+each reply before the next command. Each
 character costs ``1 start + 8 data + stop bits`` bit times at the baud rate (11 at 8N2, as KiKS models the
 link), and the robot takes some time to process each command. So the line alone needs::
 
@@ -47,6 +49,8 @@ __all__ = [
     "Exchange",
     "CYCLE",
     "ENCODER_READ",
+    "AMBIENT_READ",
+    "cycle_exchanges",
     "DEFAULT_PROCESSING_S",
     "DEFAULT_MAX_SHARE",
     "DEFAULT_ENCODER_DEADLINE",
@@ -87,6 +91,19 @@ CYCLE: tuple[Exchange, ...] = (
 
 #: The wall-contact judge's read of the position counters, after D: 5-digit counters, one negative.
 ENCODER_READ = Exchange("H\n", "h,-12345,12345\r\n")
+
+#: A network with ``ambient*`` inputs reads the 8 ambient-light values after N: ``O``, 4-digit readings (the
+#: longest reply; about 500 in the dark).
+AMBIENT_READ = Exchange("O\n", "o," + ",".join(["1023"] * 8) + "\r\n")
+
+
+def cycle_exchanges(*, ambient: bool = False, barrier: bool = True) -> tuple[Exchange, ...]:
+    """The cycle the download loop sends for a genome and a world: :data:`CYCLE`, with :data:`AMBIENT_READ` after
+    ``N`` when the network reads ambient light (``Architecture.needs_ambient``), and without ``T,1,G`` when the
+    world does not use the gripper (``gripper.present`` false)."""
+    n, g, d = CYCLE
+    return (n,) + ((AMBIENT_READ,) if ambient else ()) + ((g,) if barrier else ()) + (d,)
+
 
 #: Robot seconds per command (UNVERIFIED: the mock robot's figure; Player waits 10 ms).
 DEFAULT_PROCESSING_S = 0.0005

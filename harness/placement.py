@@ -16,6 +16,10 @@ Who places:
 * :class:`PromptPlacer` - a real robot: the person is told where (arena frame of docs/architecture.md)
   and the command waits for Enter;
 * :class:`NoPlacement` - ``--no-placement``: just continue.
+
+In a world without a target (``target.present`` false: the obstacle world) a start pose has no target
+(:attr:`StartPose.has_target` false, its target coordinates NaN, as the simulator's state): the supervisor takes
+the mock's cylinder off the arena (``remove_object``), a person is asked to keep the arena clear.
 """
 
 from __future__ import annotations
@@ -60,15 +64,20 @@ class StartPose:
     target_x: float
     target_y: float
 
-    def as_dict(self) -> dict[str, float]:
-        """For the log and the summary."""
+    @property
+    def has_target(self) -> bool:
+        """False in a world without a target (the target's coordinates are NaN)."""
+        return math.isfinite(self.target_x) and math.isfinite(self.target_y)
+
+    def as_dict(self) -> dict[str, Any]:
+        """For the log and the summary (the target None in a world without one)."""
         return {
             "epoch": self.epoch,
             "x": round(self.x, 2),
             "y": round(self.y, 2),
             "heading_deg": round(self.heading_deg, 2),
-            "target_x": round(self.target_x, 2),
-            "target_y": round(self.target_y, 2),
+            "target_x": round(self.target_x, 2) if self.has_target else None,
+            "target_y": round(self.target_y, 2) if self.has_target else None,
         }
 
 
@@ -144,6 +153,20 @@ class SupervisorPlacer:
         sup = self.supervisor
         from mock_robot.supervisor import SupervisorError
 
+        if not pose.has_target:
+            try:
+                sup.remove_object()
+                sup.place_robot(pose.x, pose.y, pose.heading_deg)
+            except SupervisorError as exc:
+                raise HarnessError(
+                    f"epoch {pose.epoch + 1}: the mock supervisor cannot clear the arena and place the robot at "
+                    f"({pose.x:.1f}, {pose.y:.1f}): {exc}"
+                ) from None
+            return (
+                f"supervisor took the cylinder off the arena (no target in this world) and placed the robot at "
+                f"({pose.x:.1f}, {pose.y:.1f}, {pose.heading_deg:.1f} deg)"
+            )
+
         # the robot cannot be put on the old target, nor the target on the robot: try both orders
         try:
             sup.place_robot(pose.x, pose.y, pose.heading_deg)
@@ -193,6 +216,17 @@ class PromptPlacer:
 
     def place_epoch(self, pose: StartPose, epochs: int) -> str:
         a = self.world.arena
+        if not pose.has_target:
+            self.say(
+                f"Epoch {pose.epoch + 1}/{epochs}: put the robot at x = {pose.x:.0f} mm, y = {pose.y:.0f} mm, "
+                f"heading {pose.heading_deg:.0f} deg ({FRAME_TEXT.format(w=a.width_mm, h=a.height_mm)}); "
+                "no target: keep the arena clear of objects."
+            )
+            self.prompt("Press Enter when done ")
+            return (
+                f"operator asked to place the robot at ({pose.x:.1f}, {pose.y:.1f}, {pose.heading_deg:.1f} deg) "
+                "with the arena clear (no target)"
+            )
         self.say(
             f"Epoch {pose.epoch + 1}/{epochs}: put the robot at x = {pose.x:.0f} mm, y = {pose.y:.0f} mm, "
             f"heading {pose.heading_deg:.0f} deg, and the target at x = {pose.target_x:.0f} mm, "

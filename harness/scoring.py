@@ -8,6 +8,15 @@ simulator's run in a comparison, so the two columns compare like with like; the 
 is reported beside it.
 
 The weights are the genome's (its provenance records the run's ``fitness_weights``), else the defaults.
+
+A genome evolved for Floreano & Mondada's obstacle avoidance (provenance ``fitness_kind``
+``"obstacle_avoidance"``) is scored by :func:`evolve.fitness.obstacle_avoidance` instead, from the terms
+``wheel_speed_sum``, ``wheel_difference_sum``, ``ir_max_sum``, ``avoidance_sum``
+(:data:`simulator.sim.AVOIDANCE_TERMS`). The robot measures all of them with the simulator's definitions
+(:mod:`harness.cycle` sums them per epoch): V and dv from the commanded states' speeds over the motor table's
+highest |speed|, i the highest of s0..s7 (raw / 1023 clipped) of the reading the command was computed from. A
+cycle that runs no network (a procedure, a failed reading) adds nothing; a simulated procedure step adds V = dv =
+0 and its i, so the two agree where no procedure runs (the obstacle world runs none).
 """
 
 from __future__ import annotations
@@ -16,7 +25,14 @@ from typing import Any, Mapping, Optional, Sequence
 
 import numpy as np
 
-__all__ = ["UNOBSERVABLE_TERMS", "fitness_weights_of", "observed_result", "score_result", "observable"]
+__all__ = [
+    "UNOBSERVABLE_TERMS",
+    "fitness_kind_of",
+    "fitness_weights_of",
+    "observed_result",
+    "score_result",
+    "observable",
+]
 
 #: Per-step terms a judge on the robot cannot measure (they need the target's position).
 UNOBSERVABLE_TERMS: tuple[str, ...] = ("near_steps", "front_steps", "graspable_steps", "proximity_sum", "blocked_steps")
@@ -36,17 +52,26 @@ def fitness_weights_of(provenance: Optional[Mapping[str, Any]]) -> tuple[Any, st
     return FitnessWeights(), "the default fitness weights"
 
 
+def fitness_kind_of(provenance: Optional[Mapping[str, Any]]) -> str:
+    """The fitness kind a genome was evolved for: its provenance's ``fitness_kind``, else ``"paper"``."""
+    kind = (provenance or {}).get("fitness_kind")
+    return kind if isinstance(kind, str) else "paper"
+
+
 def observed_result(
     per_epoch_events: Sequence[Mapping[str, int]],
     holding_steps: Sequence[int],
     busy_steps: Sequence[int],
     steps: int,
     seed: int = 0,
+    *,
+    avoidance: Optional[Sequence[Mapping[str, float]]] = None,
 ) -> Any:
-    """A one-robot :class:`simulator.EvaluationResult` of what a judge saw, epoch by epoch."""
+    """A one-robot :class:`simulator.EvaluationResult` of what a judge saw, epoch by epoch; ``avoidance`` the
+    obstacle-avoidance sums of each epoch (:data:`simulator.sim.AVOIDANCE_TERMS`; missing: 0)."""
     from harness.judge import EVENT_KINDS
     from simulator.layout import ACC_TERMS
-    from simulator.sim import EvaluationResult
+    from simulator.sim import AVOIDANCE_TERMS, EvaluationResult
 
     n = max(1, len(per_epoch_events))
     events = np.zeros((1, n, len(EVENT_KINDS)), dtype=np.int64)
@@ -55,6 +80,9 @@ def observed_result(
     terms = {name: np.zeros((1, n)) for name in ACC_TERMS}
     terms["holding_steps"][0, : len(holding_steps)] = holding_steps
     terms["busy_steps"][0, : len(busy_steps)] = busy_steps
+    for e, sums in enumerate(avoidance or ()):
+        for name in AVOIDANCE_TERMS:
+            terms[name][0, e] = float(sums.get(name, 0.0))
     return EvaluationResult(events=events, terms=terms, epochs=n, steps=steps, seed=seed)
 
 
@@ -69,9 +97,21 @@ def observable(result: Any) -> Any:
 
 
 def score_result(result: Any, provenance: Optional[Mapping[str, Any]]) -> dict[str, Any]:
-    """``{"value", "components", "weights", "note"}`` of robot 0 of ``result`` by :func:`evolve.fitness.score`."""
-    from evolve.fitness import score
+    """``{"value", "components", "weights", "note"}`` of robot 0 of ``result`` by :func:`evolve.fitness.score`
+    (the paper's fitness), or ``{"value", "kind", "measures", "note"}`` by
+    :func:`evolve.fitness.obstacle_avoidance` for a genome evolved for it (:func:`fitness_kind_of`)."""
+    from evolve.fitness import obstacle_avoidance, score
 
+    if fitness_kind_of(provenance) == "obstacle_avoidance":
+        fit = obstacle_avoidance(result)
+        keys = ("speed", "difference", "ir_max", "avoidance")
+        return {
+            "value": float(fit.total[0]),
+            "kind": "obstacle_avoidance",
+            "measures": {k: float(fit.measures[k][0]) for k in keys if k in fit.measures},
+            "note": "evolve.fitness.obstacle_avoidance (Floreano & Mondada 1994): the per-step mean of "
+            "V (1 - sqrt(dv)) (1 - i), from the commanded wheel speeds and the IR readings",
+        }
     weights, which = fitness_weights_of(provenance)
     fit = score(result, weights)
     return {

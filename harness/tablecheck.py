@@ -219,7 +219,8 @@ def _targets_from_log(
     n = len(frame)
     xy = np.full((n, 2), np.nan)
     unknown = np.zeros(n, dtype=bool)
-    if all(c in frame.columns for c in TARGET_COLUMNS):
+    # the columns are in every log read (empty in older logs and without a supervisor): used when they hold one
+    if all(c in frame.columns for c in TARGET_COLUMNS) and frame[list(TARGET_COLUMNS)].notna().to_numpy().any():
         xy[:] = frame[list(TARGET_COLUMNS)].to_numpy(float)
         return xy, unknown, "the log's target columns"
     placement = (summary or {}).get("placement")

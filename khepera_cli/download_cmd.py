@@ -623,7 +623,7 @@ def _one_life(
     from harness.compare import compare_rows, simulate_genome
     from harness.cycle import DownloadRun
     from harness.cyclelog import CycleLog
-    from harness.linkbudget import cycle_budget
+    from harness.linkbudget import cycle_budget, cycle_exchanges
     from harness.placement import NoPlacement, PromptPlacer, SupervisorPlacer, find_supervisor
 
     judge = config.judge
@@ -659,7 +659,8 @@ def _one_life(
             _confirm_long_run(robot.name, genome, config, judge, placer.kind, world, runs)
         cycle_log = CycleLog(log_path)
         baud = robot.settings.baudrate
-        budget = cycle_budget(baud, robot.settings.stopbits)  # the line's share of each 100 ms step
+        exchanges = cycle_exchanges(ambient=g.architecture.needs_ambient, barrier=the_world.gripper.present)
+        budget = cycle_budget(baud, robot.settings.stopbits, exchanges=exchanges)  # the line's share of a step
         if budget.safe:
             console.print(budget.message, highlight=False, markup=False, soft_wrap=True)
         else:

@@ -12,7 +12,7 @@ saying how to make a genome of it).
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated, Any, Optional
 
 import numpy as np
 import typer
@@ -90,22 +90,26 @@ def _load_tables(tables: Optional[Path]):
         return load_sam_tables(fallback)
 
 
-def weights_from_argument(genome: str, seed: int) -> tuple[np.ndarray, str]:
-    """The 24 weights named by the GENOME argument ('random', 'fixed' or a genome file, read and checked by
-    :func:`evolve.genome.load_genome`, as ``khepera download`` reads it) and a one-line description of them."""
+def weights_from_argument(genome: str, seed: int) -> tuple[np.ndarray, Any, str]:
+    """The weights named by the GENOME argument ('random', 'fixed': the paper's perceptron; or a genome file of
+    any network, read and checked by :func:`evolve.genome.load_genome`, as ``khepera download`` reads it), their
+    :class:`simulator.network.Architecture` and a one-line description of them."""
     from evolve.genome import load_genome, require_paper_network
     from simulator import FIXED_WEIGHTS, SimulatorError, random_weights
+    from simulator.network import PAPER
 
     if genome == "random":
-        return random_weights(1, seed)[0], f"random weights, uniform in [-5, 5], seed {seed}"
+        return random_weights(1, seed)[0], PAPER, f"random weights, uniform in [-5, 5], seed {seed}"
     if genome == "fixed":
-        return np.array(FIXED_WEIGHTS), "the fixed genome simulator.FIXED_WEIGHTS"
+        return np.array(FIXED_WEIGHTS), PAPER, "the fixed genome simulator.FIXED_WEIGHTS"
     path = Path(genome)
     if not path.is_file():
         raise SimulatorError(f"{genome}: not 'random', 'fixed' or an existing genome file")
     loaded = load_genome(path)
     require_paper_network(loaded, str(path), "khepera simulate")
-    return np.asarray(loaded.weights, dtype=float), f"weights from {path}"
+    arch = loaded.architecture
+    described = f"weights from {path}" + ("" if arch == PAPER else f" ({arch.describe()})")
+    return np.asarray(loaded.weights, dtype=float), arch, described
 
 
 def simulate_command(
@@ -137,12 +141,13 @@ def simulate_command(
         ),
     ] = None,
 ) -> None:
-    """Run a perceptron controller in the simulator: event counts per epoch, optionally the trajectory."""
+    """Run a controller (any network a genome file names) in the simulator: event counts per epoch, optionally the
+    trajectory."""
     with cli_errors():
         from calibration.origin import tables_mock_origin
         from simulator import EVENT_KINDS, Simulator, World, load_world
 
-        weights, described = weights_from_argument(genome, seed)
+        weights, architecture, described = weights_from_argument(genome, seed)
         sim_tables = _load_tables(tables)
         the_world = load_world(world) if world is not None else World.paper()
         if gripper is not None:
@@ -159,7 +164,7 @@ def simulate_command(
             highlight=False,
             soft_wrap=True,
         )
-        sim = Simulator(sim_tables, the_world, n_robots=1)
+        sim = Simulator(sim_tables, the_world, n_robots=1, architecture=architecture)
         trace = sim.run(weights, epochs=epochs, steps=steps, seed=seed)
         res = trace.result
         table = RichTable(title="events per epoch")

@@ -28,7 +28,7 @@ from typing import Any, Callable, Optional
 
 from mock_robot import MockRobotError
 
-METHODS = ("place_robot", "place_object", "pose", "object_state", "events", "time", "world")
+METHODS = ("place_robot", "place_object", "remove_object", "pose", "object_state", "events", "time", "world")
 
 
 class SupervisorError(MockRobotError):
@@ -86,6 +86,20 @@ class Supervisor:
     def place_object(self, x: float, y: float) -> None:
         """Put the cylinder on the floor at (x, y) mm."""
         self._call(self._model.place_object, _coord("x", x), _coord("y", y))
+
+    def remove_object(self) -> None:
+        """Take the cylinder off the arena (a run without a target): its state becomes ``outside``, where the
+        robot neither senses it, bumps into it nor grips it, until :meth:`place_object` puts it back."""
+        self._call(self._remove_object)
+
+    def _remove_object(self) -> None:
+        m = self._model
+        if m._gripper.holding:
+            m._gripper.holding = False
+        m._obj_state = "outside"
+        m._obj_x, m._obj_y = -1000.0, -1000.0  # off the arena
+        m._pushing = False
+        m._ir_cache = None
 
     def pose(self) -> dict:
         """True pose ``{"x", "y", "heading"}`` (mm, degrees), not the encoders."""
@@ -317,6 +331,10 @@ class SupervisorClient:
     def place_object(self, x: float, y: float) -> None:
         """Put the cylinder on the floor at (x, y) mm."""
         self._call("place_object", x, y)
+
+    def remove_object(self) -> None:
+        """Take the cylinder off the arena."""
+        self._call("remove_object")
 
     def pose(self) -> dict:
         """True pose ``{"x", "y", "heading"}``."""

@@ -229,22 +229,20 @@ def test_real_genes_and_other_architectures_round_trip(tmp_path: Path):
         load_genome(path)
 
 
-def test_commands_that_run_only_the_papers_perceptron_refuse_another_network_in_one_line(tmp_path: Path):
-    """khepera simulate and the download harness run PAPER only so far: a genome of another network (even one
-    with 24 parameters, the inputs in another order) is refused, never run through the paper's inputs."""
+def test_khepera_simulate_and_the_download_harness_run_another_network_with_its_own_inputs(tmp_path: Path):
+    """khepera simulate and the download harness run any network (issue 14 §2): a genome of another network
+    (even one with 24 parameters, the inputs in another order) is run through its own inputs, never through the
+    paper's."""
     from typer.testing import CliRunner
 
     from harness.genome import load_harness_genome
     from khepera_cli.main import app
 
-    from support import one_error_line
-
     reordered = Architecture(inputs=tuple(reversed(PAPER.inputs)))
     assert reordered.n_parameters == N_PARAMETERS
     path = Genome(genes=GENES, architecture=reordered).save(tmp_path / "g.json")
-    with pytest.raises(GenomeError, match="the download harness runs the paper's perceptron only") as info:
-        load_harness_genome(path)
-    assert str(info.value).startswith(str(path)) and "\n" not in str(info.value)
-    line = one_error_line(CliRunner().invoke(app, ["simulate", str(path), "--epochs", "1", "--steps", "5"]))
-    assert str(path) in line and "khepera simulate runs the paper's perceptron only" in line
-    assert load_harness_genome(_genome().save(tmp_path / "paper.json")).weights.shape == (24,)
+    assert load_harness_genome(path).architecture == reordered
+    result = CliRunner().invoke(app, ["simulate", str(path), "--epochs", "1", "--steps", "5"])
+    assert result.exit_code == 0, result.output
+    assert reordered.describe() in " ".join(result.output.split())
+    assert load_harness_genome(_genome().save(tmp_path / "paper.json")).architecture == PAPER

@@ -14,9 +14,11 @@ from harness.cyclelog import (
     CYCLE_COLUMNS,
     CYCLE_COLUMNS_V1,
     CYCLE_COLUMNS_V2,
+    CYCLE_COLUMNS_V3,
     DELAY_COLUMNS,
     ENCODER_COLUMNS,
     POSE_COLUMNS,
+    TARGET_COLUMNS,
     CycleLog,
     CycleRecord,
     load_cycle_log,
@@ -27,6 +29,7 @@ from harness.errors import HarnessError
 from harness.genome import HarnessGenome, find_run_manifest, load_harness_genome
 from harness.setup import check_motor_states, default_log_path, tables_for_genome, world_for_genome
 from simulator.controller import random_weights
+from simulator.network import PAPER
 
 from support import write_genome
 
@@ -111,7 +114,7 @@ def test_a_log_with_the_old_header_is_still_read_with_empty_pose_cells(tmp_path)
 
 
 def test_a_log_with_the_pose_but_no_encoders_or_delays_is_still_read(tmp_path):
-    assert CYCLE_COLUMNS == CYCLE_COLUMNS_V2 + ENCODER_COLUMNS + DELAY_COLUMNS
+    assert CYCLE_COLUMNS_V3 == CYCLE_COLUMNS_V2 + ENCODER_COLUMNS + DELAY_COLUMNS
     v2 = tmp_path / "v2.csv"
     values = {"epoch": "0", "step": "3", "t_s": "0.3", "overrun": "0", "note": "a note", "true_x": "12.5"}
     values |= {"true_y": "40", "true_heading": "90"}
@@ -131,6 +134,26 @@ def test_a_log_with_the_pose_but_no_encoders_or_delays_is_still_read(tmp_path):
     assert frame["enc_left"].tolist()[0] == -5 and frame["enc_right"].tolist()[0] == 2**31 - 1
     assert frame["link_delay_s"][0] == 0.0123 and frame["sensing_to_action_s"][0] == 0.02
     assert frame["enc_left"].isna()[1] and frame["link_delay_s"].isna()[1]
+
+
+def test_a_log_without_the_target_columns_is_still_read_and_new_logs_carry_them(tmp_path):
+    assert CYCLE_COLUMNS == CYCLE_COLUMNS_V3 + TARGET_COLUMNS == CYCLE_COLUMNS_V3 + ("true_target_x", "true_target_y")
+    v3 = tmp_path / "v3.csv"
+    values = {"epoch": "0", "step": "3", "t_s": "0.3", "overrun": "0", "true_x": "12.5", "enc_left": "7"}
+    v3.write_text(",".join(CYCLE_COLUMNS_V3) + "\n" + ",".join(values.get(c, "") for c in CYCLE_COLUMNS_V3) + "\n")
+    rows = read_cycle_log(v3)
+    assert rows[0]["true_x"] == "12.5" and rows[0]["enc_left"] == "7"
+    assert rows[0]["true_target_x"] == rows[0]["true_target_y"] == ""
+    assert load_cycle_log(v3)[list(TARGET_COLUMNS)].isna().all().all()
+    log = CycleLog(tmp_path / "new.csv")
+    log.write(CycleRecord(0, 0, t_s=0.0, true_target=(100.25, 50.5)))
+    log.write(CycleRecord(0, 1, t_s=0.1))
+    log.close()
+    rows = read_cycle_log(tmp_path / "new.csv")
+    assert (rows[0]["true_target_x"], rows[0]["true_target_y"]) == ("100.25", "50.5")
+    assert rows[1]["true_target_x"] == rows[1]["true_target_y"] == ""
+    frame = load_cycle_log(tmp_path / "new.csv")
+    assert frame["true_target_x"][0] == 100.25 and frame["true_target_y"].isna()[1]
 
 
 def test_summary_is_written_beside_the_log_atomically(tmp_path):
@@ -185,7 +208,6 @@ def test_a_genome_written_by_the_evolution_package_loads_with_its_motor_states(t
     "edit, message",
     [
         (lambda d: d["architecture"].update(hidden_units=3), "architecture.hidden_units"),
-        (lambda d: d["architecture"]["inputs"].reverse(), "input/output mapping"),
         (lambda d: d.update(genes=d["genes"][:20]), "24 integers"),
         (lambda d: d.update(format_version=9), "format_version 9"),
         (lambda d: d.pop("weights"), "missing 'weights'"),
@@ -202,6 +224,16 @@ def test_a_genome_of_another_architecture_or_version_is_one_line_naming_the_file
     assert str(path) in text and message in text and "\n" not in text
 
 
+def test_a_genome_of_another_network_loads_with_its_architecture(tmp_path):
+    """The harness runs any network: a genome whose inputs come in another order is that network, not refused."""
+    path = write_genome(tmp_path / "g.json", random_weights(1, seed=1)[0])
+    data = json.loads(path.read_text())
+    data["architecture"]["inputs"].reverse()
+    path.write_text(json.dumps(data))
+    g = load_harness_genome(path)
+    assert g.architecture.inputs == tuple(reversed(PAPER.inputs)) and g.architecture != PAPER
+
+
 def test_the_run_manifest_is_found_above_a_genome(tmp_path):
     rep = tmp_path / "run" / "rep00" / "genomes"
     rep.mkdir(parents=True)
@@ -212,7 +244,7 @@ def test_the_run_manifest_is_found_above_a_genome(tmp_path):
 
 
 def test_harness_genome_refuses_a_wrong_shape():
-    with pytest.raises(HarnessError, match="24 finite weights"):
+    with pytest.raises(HarnessError, match="weights must have 24 values"):
         HarnessGenome(weights=np.zeros(22), path="g.json")
 
 
