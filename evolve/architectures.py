@@ -45,6 +45,7 @@ __all__ = [
     "VariantFigures",
     "variant_figures",
     "verdict",
+    "compare_means",
     "ArchitectureReport",
     "write_architecture_report",
 ]
@@ -173,6 +174,7 @@ class VariantFigures:
     test_fitness_range: tuple[float, float]
     released_outside: float
     released_outside_range: tuple[float, float]
+    released_outside_per_replicate: list[float]
     failed_grasps_pct: float
     released_inside_pct: float
     wall_grasps: float
@@ -238,6 +240,7 @@ def variant_figures(name: str, rs: RunSummary, level: float) -> VariantFigures:
         test_fitness_range=(float(min(test)), float(max(test))),
         released_outside=float(np.mean(out)),
         released_outside_range=(float(min(out)), float(max(out))),
+        released_outside_per_replicate=[float(v) for v in out],
         failed_grasps_pct=rs.summary["failed_grasps_pct"][0],
         released_inside_pct=rs.summary["released_inside_pct"][0],
         wall_grasps=rs.summary["wall_grasps"][0],
@@ -245,39 +248,70 @@ def variant_figures(name: str, rs: RunSummary, level: float) -> VariantFigures:
     )
 
 
+def compare_means(a: Sequence[float], b: Sequence[float]) -> tuple[str, float, float]:
+    """(``"higher"``, ``"lower"`` or ``"same"``, difference of the means a - b, its standard error): higher or
+    lower only when the difference exceeds twice its standard error (Welch's, over the replicates)."""
+    x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if x.size == 0 or y.size == 0:
+        raise EvolveError("compare_means needs values on both sides")
+    var = (x.var(ddof=1) / x.size if x.size > 1 else 0.0) + (y.var(ddof=1) / y.size if y.size > 1 else 0.0)
+    d, se = float(x.mean() - y.mean()), float(math.sqrt(var))
+    if abs(d) > 2 * se:
+        return ("higher" if d > 0 else "lower"), d, se
+    return "same", d, se
+
+
 def verdict(variant: VariantFigures, baseline: VariantFigures) -> tuple[str, str]:
     """(agreement, sentence): does ``variant`` bear out the paper's claim against ``baseline``, from the figures?
 
-    "Harder to evolve": fewer of its replicates reach the level, or its median generation to reach it is later.
-    "No better performance": its fresh-test objects released outside per life are not above the baseline's.
-    agreement: ``"agrees"`` (both), ``"disagrees"`` (neither), ``"partly"`` (one of the two).
+    "Harder to evolve": a smaller share of its replicates reaches the level, or (the same share) they reach it
+    later, by more than twice the difference's standard error (a replicate that never reaches it counts as
+    reaching it at the end of its run). "No better performance": its fresh-test objects released outside per life
+    are not higher than the baseline's by more than twice the standard error (:func:`compare_means`).
+    agreement: ``"agrees"`` (both halves), ``"disagrees"`` (neither), ``"partly"`` (one of the two).
     """
+
+    def gens(v: VariantFigures) -> list[float]:
+        return [float(v.generations if g is None else g) for g in v.level_generations]
 
     def gen(v: VariantFigures) -> str:
         m = v.median_level_generation
-        return "never (median)" if m is None else f"at generation {m:.0f} (median)"
+        return "never (median)" if m is None else f"at generation {m:.0f} (median; mean {np.mean(gens(v)):.0f})"
 
-    mv, mb = variant.median_level_generation, baseline.median_level_generation
     share_v = variant.reached / max(1, len(variant.level_generations))
     share_b = baseline.reached / max(1, len(baseline.level_generations))
     if share_v != share_b:
-        harder = share_v < share_b
+        speed = "harder" if share_v < share_b else "easier"
+        why = "fewer replicates reach the level" if share_v < share_b else "more replicates reach the level"
     else:
-        harder = (math.inf if mv is None else mv) > (math.inf if mb is None else mb)
-    not_better = variant.released_outside <= baseline.released_outside
+        later, d, se = compare_means(gens(variant), gens(baseline))
+        speed = {"higher": "harder", "lower": "easier", "same": "not distinguishable"}[later]
+        n = round(abs(d))
+        when = "later" if d > 0 else "earlier"
+        why = f"{n} generation{'' if n == 1 else 's'} {when} on average, standard error {se:.0f}"
+    perf, d, se = compare_means(variant.released_outside_per_replicate, baseline.released_outside_per_replicate)
+    performance = {"higher": "better", "lower": "worse", "same": "not distinguishable"}[perf]
+    harder, not_better = speed == "harder", performance != "better"
     agreement = "agrees" if harder and not_better else ("disagrees" if not harder and not not_better else "partly")
-    lo, hi = variant.released_outside_range
-    blo, bhi = baseline.released_outside_range
-    overlap = lo <= bhi and blo <= hi
     words = {"agrees": "agree with", "disagrees": "contradict", "partly": "agree with one half of"}[agreement]
     sentence = (
         f"`{variant.name}` ({variant.architecture}): {variant.reached} of {len(variant.level_generations)} "
         f"replicates reach the level, {gen(variant)}, against the perceptron's {baseline.reached} of "
-        f"{len(baseline.level_generations)}, {gen(baseline)}: {'harder' if harder else 'not harder'} to evolve; "
-        f"fresh test {variant.released_outside:.2f} objects out per life against {baseline.released_outside:.2f}: "
-        f"{'no better' if not_better else 'better'}"
-        + (" (the replicates' ranges overlap)" if overlap else " (the replicates' ranges do not overlap)")
-        + f". These figures {words} the paper's claim."
+        f"{len(baseline.level_generations)}, {gen(baseline)}: to evolve, "
+        + (f"{speed} ({why})" if speed != "not distinguishable" else f"not distinguishable from it ({why})")
+        + f"; fresh test {variant.released_outside:.2f} objects out per life against "
+        f"{baseline.released_outside:.2f} (difference {d:+.2f}, standard error {se:.2f}): "
+        + (performance if performance != "not distinguishable" else "not distinguishable from it")
+        + f". These figures {words} the paper's claim"
+        + (
+            " (harder to evolve, no better)."
+            if agreement == "agrees"
+            else (
+                " (not harder to evolve, and better)."
+                if agreement == "disagrees"
+                else (" (no better, but not shown harder to evolve)." if not_better else " (harder, but better).")
+            )
+        )
     )
     return agreement, sentence
 
@@ -456,9 +490,11 @@ def write_architecture_report(
         "",
         "## Do our figures agree?",
         "",
-        "A variant is called harder to evolve when fewer of its replicates reach the level, or (as many) its "
-        "median generation to reach it is later than the perceptron's; no better when its fresh-test objects out "
-        "per life are not above the perceptron's.",
+        "A variant is called harder to evolve when fewer of its replicates reach the level than the perceptron's, "
+        "or (as many) they reach it later on average by more than twice the difference's standard error (Welch's, "
+        "over the replicates); better or worse when its fresh-test objects out per life differ from the "
+        "perceptron's by more than twice the standard error, else not distinguishable. Both halves of the claim "
+        "hold when it is harder to evolve and not better.",
         "",
         *(f"- {sentence}" for _, _, sentence in verdicts),
         "",

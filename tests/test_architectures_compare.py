@@ -18,6 +18,7 @@ from evolve.architectures import (
     VariantFigures,
     architecture_experiment_path,
     architecture_experiments,
+    compare_means,
     evolve_variants,
     verdict,
     write_architecture_report,
@@ -129,6 +130,7 @@ def _figures(name: str, out: float, gens: list) -> VariantFigures:
         test_fitness_range=(1.0, 1.0),
         released_outside=out,
         released_outside_range=(out - 0.5, out + 0.5),
+        released_outside_per_replicate=[out - 0.5, out, out + 0.5][: len(gens)] + [out] * (len(gens) - 3),
         failed_grasps_pct=0.0,
         released_inside_pct=0.0,
         wall_grasps=0.0,
@@ -141,15 +143,28 @@ def test_the_verdict_is_computed_from_the_figures():
     assert base.median_level_generation == 50
     slower_worse = _figures("hidden", 3.0, [80, 90, None])
     assert slower_worse.median_level_generation == 90 and slower_worse.reached == 2
-    assert verdict(slower_worse, base)[0] == "agrees"
-    assert "harder to evolve" in verdict(slower_worse, base)[1]
+    agreement, sentence = verdict(slower_worse, base)
+    assert agreement == "agrees" and "harder (fewer replicates reach the level)" in sentence and "worse" in sentence
     faster_better = _figures("elman", 7.0, [10, 20, 30])
     agreement, sentence = verdict(faster_better, base)
-    assert agreement == "disagrees" and "not harder" in sentence and "better" in sentence
-    assert "ranges do not overlap" in sentence and "contradict" in sentence
+    assert agreement == "disagrees" and "easier (30 generations earlier" in sentence and "): better" in sentence
+    assert "contradict" in sentence
     assert verdict(_figures("more_sensors", 7.0, [80, None, None]), base)[0] == "partly"
+    # within twice the standard error: not distinguishable, so neither "harder" nor "better"
+    close = _figures("more_sensors_hidden", 5.2, [42, 51, 63])
+    agreement, sentence = verdict(close, base)
+    assert agreement == "partly" and sentence.count("not distinguishable from it") == 2
     assert _figures("x", 1.0, [None, None, 5]).median_level_generation is None
     assert _figures("x", 1.0, [10, 20, 30, None]).median_level_generation == 25
+
+
+def test_means_differ_only_beyond_twice_the_standard_error():
+    assert compare_means([1.0, 1.1, 0.9], [2.0, 2.1, 1.9])[0] == "lower"
+    assert compare_means([2.0, 2.1, 1.9], [1.0, 1.1, 0.9])[0] == "higher"
+    state, d, se = compare_means([1.0, 3.0], [1.5, 2.5])
+    assert state == "same" and d == 0.0 and se > 0
+    with pytest.raises(EvolveError, match="needs values on both sides"):
+        compare_means([], [1.0])
 
 
 def test_the_command_says_what_is_missing_in_one_line(tmp_path: Path):
