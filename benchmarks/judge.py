@@ -43,7 +43,8 @@ from harness.cyclelog import CycleLog  # noqa: E402
 from harness.genome import HarnessGenome, load_harness_genome  # noqa: E402
 from harness.judge import JUDGED_KINDS, JudgeRules  # noqa: E402
 from harness.placement import SupervisorPlacer, find_supervisor  # noqa: E402
-from khepera_hw import Khepera, SerialSettings  # noqa: E402
+from khepera_cli.mockproc import MockProcess  # noqa: E402
+from khepera_hw import Khepera, SerialSettings, SystemClock  # noqa: E402
 from simulator.controller import random_weights  # noqa: E402
 from simulator.tables import load_tables  # noqa: E402
 from simulator.world import World  # noqa: E402
@@ -110,8 +111,10 @@ def controllers(paths: Sequence[str], n_random: int) -> list[HarnessGenome]:
     return out
 
 
-def download(genome: HarnessGenome, tables: Any, url: str, rules: JudgeRules, epochs: int, folder: Path) -> dict:
-    with Khepera.open(url, SerialSettings(baudrate=38400)) as robot:
+def download(
+    genome: HarnessGenome, tables: Any, url: str, rules: JudgeRules, epochs: int, folder: Path, clock: Any = None
+) -> dict:
+    with Khepera.open(url, SerialSettings(baudrate=38400), clock=clock) as robot:
         sup = find_supervisor(robot)
         run = DownloadRun(
             robot,
@@ -124,6 +127,9 @@ def download(genome: HarnessGenome, tables: Any, url: str, rules: JudgeRules, ep
             supervisor=sup,
         )
         summary = run.run()
+        close = getattr(sup, "close", None)
+        if callable(close) and not hasattr(robot.link.port, "supervisor"):
+            close()
     if summary["status"] != "completed":
         raise SystemExit(f"benchmark run of {genome.path} on {url} ended: {summary['status']}: {summary['message']}")
     return summary
@@ -147,6 +153,14 @@ def main() -> None:
     ap.add_argument("--releases", type=int, default=300, help="scripted releases (0: skip)")
     ap.add_argument("--seed", type=int, default=5, help="seed of the scripted releases")
     ap.add_argument("--no-downloads", action="store_true", help="only the scripted releases")
+    ap.add_argument(
+        "--pty",
+        type=float,
+        default=None,
+        metavar="X",
+        help="run the downloads over a pty served by khepera mock serve at time scale X (real time / X), "
+        "not in process; blocked_slip stays the mock's default there, so only the current judge is run",
+    )
     args = ap.parse_args()
     tables = load_tables(None)  # the embedded default tables: the random genomes' motor states
     genomes = controllers(args.genome, args.random)
@@ -155,10 +169,20 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for label, keys, rules in () if args.no_downloads else SETUPS:
             summaries = []
+            if args.pty is not None and keys:
+                continue  # khepera mock serve has no blocked_slip setting: the before setup runs in process only
             for genome in genomes:
                 for mock_seed in range(args.mock_seeds):
-                    url = f"mock://?seed={mock_seed}&line_rate=1&baud=38400{keys}"
-                    summaries.append(download(genome, tables, url, rules, args.epochs, Path(tmp)))
+                    if args.pty is None:
+                        url = f"mock://?seed={mock_seed}&line_rate=1&baud=38400{keys}"
+                        summaries.append(download(genome, tables, url, rules, args.epochs, Path(tmp)))
+                        continue
+                    serve = ["--seed", str(mock_seed), "--baud", "38400", "--time-scale", f"{args.pty:g}"]
+                    with MockProcess(serve) as server:
+                        clock = SystemClock(time_scale=args.pty)
+                        summaries.append(download(genome, tables, server.port, rules, args.epochs, Path(tmp), clock))
+            if args.pty is not None:
+                label = f"pty (time scale {args.pty:g}), " + label
             n = len(summaries)
             print(
                 f"judge agreement, {label}downloads: {n} ({len(genomes)} controllers x {args.mock_seeds} mock robots)"

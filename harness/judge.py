@@ -120,6 +120,7 @@ class JudgeRules:
     contact_speed: float = 2.0  #: the wheels' common motion commanded at least this (mean speed units) ...
     contact_progress: float = 0.7  #: ... stalls when the counters made less than this share of it
     contact_readings: int = 1  #: consecutive stalled readings that start a contact
+    contact_min_s: float = 0.05  #: a reading less than this after the previous one is not judged (wheel response)
     arm_rest: int = 218  #: an arm reading (T,1,H,1) below this as the fingers move: the arm rests on a wall
     read_arm: bool = True  #: read the arm's position in the procedures (False: wall grasps and releases by the IR)
 
@@ -160,6 +161,9 @@ class JudgeRules:
         n = self.contact_readings
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
             raise HarnessError(f"JudgeRules.contact_readings must be an integer >= 1, got {n!r}")
+        m = self.contact_min_s
+        if isinstance(m, bool) or not isinstance(m, (int, float)) or not 0 <= m < 10:
+            raise HarnessError(f"JudgeRules.contact_min_s must be robot seconds 0..10, got {m!r}")
         a = self.arm_rest
         if isinstance(a, bool) or not isinstance(a, int) or not 0 <= a <= 255:
             raise HarnessError(f"JudgeRules.arm_rest must be an arm position 0..255, got {a!r}")
@@ -197,9 +201,11 @@ class JudgeRules:
         even counting the other way), so it is what a contact shows in. ``commanded``: each wheel's commanded
         motion since the previous reading (pulses, signed); ``counted``: what its counter made; ``span_s``: the
         interval (robot seconds; a speed unit is a pulse per 10 ms). Commanded at a mean ``contact_speed`` or
-        more, the wheels stall when their common progress is below ``contact_progress`` of it.
+        more, the wheels stall when their common progress is below ``contact_progress`` of it. A reading less
+        than ``contact_min_s`` after the previous one is not judged: over a few 10 ms ticks the wheels are still
+        taking up a new speed (the first cycle of an epoch reads the counters right after its first ``D``).
         """
-        if span_s <= 0:
+        if span_s <= 0 or span_s < self.contact_min_s:
             return None
         want = 0.5 * (float(commanded[0]) + float(commanded[1]))
         made = 0.5 * (float(counted[0]) + float(counted[1]))

@@ -50,6 +50,7 @@ def test_event_vocabulary_is_the_mocks_and_the_simulators():
         ("contact_speed", 0),
         ("contact_progress", 1.0),
         ("contact_readings", 0),
+        ("contact_min_s", -0.1),
     ],
 )
 def test_rules_reject_bad_values_naming_the_field(field, value):

@@ -34,6 +34,9 @@ def test_wheel_motion_compares_the_wheels_common_progress_with_its_share():
     assert r.wheel_motion((-100, 100), (-90, 95), SPAN) is None  # a turn in place: no motion to expect
     assert r.wheel_motion((10, 20), (0, 0), SPAN) is None  # 1.5 units: below contact_speed
     assert r.wheel_motion((100, 100), (0, 0), 0.0) is None
+    # right after a D the wheels are still taking up the speed: a short interval is not judged
+    assert r.wheel_motion((30, 30), (0, 0), 0.03) is None
+    assert JudgeRules(contact_min_s=0.0).wheel_motion((30, 30), (0, 0), 0.03) is True
     # the speed is the mean over the interval: 100 pulses in 0.5 s is 2 units
     assert r.wheel_motion((100, 100), (0, 0), 0.5) is True
     assert r.wheel_motion((100, 100), (0, 0), 0.6) is None
