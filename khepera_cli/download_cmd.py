@@ -556,7 +556,8 @@ def _run(
         results: list[tuple[Any, Any, Any, dict[str, Any]]] = []
         try:
             # the driver's warnings about a safety stop on a dead line: the summary says it in one line instead
-            with quiet_link_warnings(), connection.open(require_gripper=True) as robot:
+            gripper = any(plan[6].gripper.present for plan in plans)  # the obstacle world runs without one
+            with quiet_link_warnings(), connection.open(require_gripper=gripper) as robot:
                 asked = False
                 for path, g, configs, logs, sim_tables, tables_note, the_world, world_note, mock_tables in plans:
                     for config, life_log in zip(configs, logs, strict=True):
