@@ -175,6 +175,15 @@ def replicate_command(
         int,
         typer.Option("--robots-at-once", help="Mock robots served on ptys at once (a thread of this command each)."),
     ] = 10,
+    experiment: Annotated[
+        str,
+        typer.Option(
+            "--experiment",
+            help="The experiment whose GA and fitness are evolved (packaged name or TOML file; its world and "
+            "generations are replaced by --world and --generations): transfer (the paper's with two penalties and "
+            "the best re-evaluated on fresh lives, beyond the paper) or paper (the paper's own).",
+        ),
+    ] = "transfer",
     force: Annotated[bool, typer.Option("--force", help="Replace a replication already in --out.")] = False,
 ) -> None:
     """The paper's replication: evolve, test the best in simulation and on the mock robot, write report.md."""
@@ -196,6 +205,7 @@ def replicate_command(
             robot_lives=robot_lives,
             pty_lives=pty_lives,
             robots_at_once=robots_at_once,
+            experiment=experiment,
         )
         out = out if out is not None else _default_out()
         command = " ".join(["khepera"] + [shlex.quote(a) for a in sys.argv[1:]])
@@ -209,7 +219,8 @@ def replicate_command(
             err_console.print(f"[yellow]notice:[/yellow] {escape(notice)}", highlight=False, soft_wrap=True)
         console.print(
             f"replication into {out}/: table sets {', '.join(ts.label for ts in prep.table_sets)}; "
-            f"worlds {', '.join(settings.worlds)}; {replicates} replicates x {generations} generations, seed {seed}; "
+            f"worlds {', '.join(settings.worlds)}; experiment {experiment}; "
+            f"{replicates} replicates x {generations} generations, seed {seed}; "
             f"tests {trials} x {epochs} x {steps} steps in simulation, {robot_lives} x {epochs} x {steps} on the "
             f"mock robot ({pty_lives} over a pty at {time_scale:g}x, the others on its virtual clock)",
             highlight=False,

@@ -419,12 +419,13 @@ def replicate_report(
     path."""
     if not results:
         raise ReplicationError("nothing to report: no table set was run")
-    from evolve.config import FitnessWeights, GAConfig
+    from replication.settings import experiment_of
 
     out = Path(out)
     s = results[0].settings
     m = dict(machine) if machine is not None else machine_info()
-    ga = GAConfig().replace(generations=s.generations)
+    experiment = experiment_of(s.experiment)
+    ga = experiment.ga.replace(generations=s.generations)
     worlds = list(dict.fromkeys(r.world for r in results))
     virtual = s.robot_lives - s.pty_lives
     lines = ["# Replication of Nolfi & Parisi: evolution, simulation and the (mock) robot", ""]
@@ -444,11 +445,19 @@ def replicate_report(
         + " (where robot and targets start: `evorobot` the target's centre at least 120 mm from the walls, as in "
         'Nolfi\'s Evorobot*; `paper` 20 mm from its surface, the paper saying only "a random position"); the '
         "harness and the mock's supervisor place by the world's rules",
-        f"- evolution: {s.replicates} replicates x {s.generations} generations, the paper's settings "
-        f"(population {ga.population} = {ga.parents} x {ga.offspring}, {ga.epochs} x {ga.steps} steps per "
+        f"- evolution: experiment `{s.experiment}` ({experiment.description}); {s.replicates} replicates x "
+        f"{s.generations} generations (population {ga.population} = {ga.parents} x {ga.offspring}, "
+        f"{ga.epochs} x {ga.steps} steps per "
         f"life, mutation {ga.mutation_rate:g} per bit, elitism {'on' if ga.elitism else 'off'}, weight range "
-        f"{ga.weight_range:g}, seed mode {ga.seed_mode}); fitness weights "
-        + ", ".join(f"{k} {v:g}" for k, v in FitnessWeights().to_dict().items())
+        f"{ga.weight_range:g}, seed mode {ga.seed_mode}"
+        + (
+            f", the best {ga.reevaluate} of each generation re-evaluated on {ga.reevaluate_lives} fresh lives "
+            "(beyond the paper)"
+            if ga.reevaluate
+            else ""
+        )
+        + "); fitness weights "
+        + ", ".join(f"{k} {v:g}" for k, v in experiment.fitness.to_dict().items())
         + f"; {s.worker_count()} worker process(es)",
         f"- tests: simulation {s.trials} fresh lives of {s.epochs} x {s.steps} steps per individual; robot "
         f"{s.robot_lives} lives of {s.epochs} x {s.steps} steps of 100 ms per individual, judge `sensors`, "

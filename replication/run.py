@@ -241,14 +241,16 @@ def _evolve(
     command: str,
     date: str,
 ) -> tuple[Any, list[Any], str]:
-    from evolve import FitnessWeights, GAConfig, Run, RunSpec, make_evaluator, resolve_world
+    from evolve import Run, RunSpec, make_evaluator, resolve_world
+    from replication.settings import experiment_of
 
-    cfg = GAConfig().replace(generations=settings.generations)
+    experiment = experiment_of(settings.experiment)
+    cfg = experiment.ga.replace(generations=settings.generations)
     spec = RunSpec(
         seed=settings.seed,
         replicates=settings.replicates,
         ga=cfg,
-        fitness=FitnessWeights(),
+        fitness=experiment.fitness,
         tables=ts.source,
         world=resolve_world(world),
         date=date,

@@ -69,6 +69,33 @@ def _positive_int(name: str, value: Any, hi: Optional[int] = None) -> None:
     positive_int(f"--{name}", value, hi, error=ReplicationError)
 
 
+DEFAULT_EXPERIMENT = "transfer"
+"""The experiment a replication evolves by default (evolve/experiments/transfer.toml)."""
+
+
+def experiment_of(name: str) -> Any:
+    """The :class:`evolve.experiment.Experiment` a replication's ``experiment`` names (one-line error if it cannot)."""
+    from evolve.experiment import experiment_path, load_experiment
+    from simulator.network import PAPER
+
+    try:
+        experiment = load_experiment(experiment_path(name))
+    except EvolveError as exc:
+        raise ReplicationError(f"--experiment {exc}") from None
+    if (
+        experiment.optimizer_kind != "ga"
+        or experiment.fitness_kind != "paper"
+        or experiment.controller.architecture != PAPER
+        or experiment.controller.encoding != "8bit"
+    ):
+        raise ReplicationError(
+            f"--experiment {name}: the replication evolves the paper's perceptron (8-bit genes) with the GA and "
+            f"the paper's fitness kind; this one has {experiment.label} and fitness {experiment.fitness_kind!r} "
+            "(run it with khepera evolve --experiment)"
+        )
+    return experiment
+
+
 DEFAULT_WORLDS: tuple[str, ...] = ("evorobot", "paper")
 """The worlds a replication runs by default, the replication's default first: ``evorobot`` (the placement of
 Nolfi's own later implementation of the experiment, Evorobot*) and ``paper`` (the paper's "a random position",
@@ -101,6 +128,10 @@ class ReplicationSettings:
         pty_lives: how many of them (the first) run over a pty in scaled real time; the others run on the
             in-process mock's virtual clock.
         robots_at_once: pty mock robots served at once (one thread of the host each).
+        experiment: the experiment whose GA and fitness are evolved (a packaged name or a TOML file; its world
+            is replaced by each of ``worlds``, its generations by ``generations``): ``transfer`` by default (the
+            paper's, with penalties for failed pick-ups and wall grasps and the best re-evaluated on fresh lives,
+            beyond the paper), ``paper`` for the paper's own GA and fitness.
     """
 
     replicates: int = 10
@@ -116,8 +147,10 @@ class ReplicationSettings:
     robot_lives: int = 4
     pty_lives: int = 1
     robots_at_once: int = 10
+    experiment: str = DEFAULT_EXPERIMENT
 
     def __post_init__(self) -> None:
+        experiment_of(self.experiment)
         _positive_int("replicates", self.replicates, 100)
         _positive_int("generations", self.generations)
         _positive_int("trials", self.trials)
