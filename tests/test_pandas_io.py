@@ -404,10 +404,10 @@ def test_load_stats_errors_are_one_line_naming_the_file(tmp_path, text, message)
 # a log as the writer wrote it before the reader went to pandas (the writer itself did not change)
 LOG_TEXT = (
     ",".join(CYCLE_COLUMNS) + "\n"
-    '0,-1,0,,,0,0,0,prepare,,,,,,,,,,,,,,,,,,,,,,,,"placed, by hand",,,,,,,\n'
+    '0,-1,0,,,0,0,0,prepare,,,,,,,,,,,,,,,,,,,,,,,,"placed, by hand",,,,,,,,,\n'
     "0,0,0.1,0.1,0.012346,0.011,0.0002,0,control,1,2,3,4,5,6,7,1023,3,0,0.5,0.25,0.12346,0,12,6,0,-6,"
-    '"N;T,1,G;D,0,-6",,wall_contact,,2,,123.457,45,359.25,,,,\n'
-    '0,1,0.2,,,0,0,1,pickup:lower,,,,,,,,,4,1,,,,,,,,,"T,1,G!",timeout,,pickup_attempt;pickup_success,,,,,,,,,\n'
+    '"N;T,1,G;D,0,-6",,wall_contact,,2,,123.457,45,359.25,,,,,100.5,80\n'
+    '0,1,0.2,,,0,0,1,pickup:lower,,,,,,,,,4,1,,,,,,,,,"T,1,G!",timeout,,pickup_attempt;pickup_success,,,,,,,,,,,\n'
 )
 
 
@@ -433,6 +433,7 @@ def write_log(path: Path) -> Path:
                 jitter_s=0.0002,
                 keys=2,
                 true_pose=(123.4567891, 45.0, 359.25),
+                true_target=(100.5, 80.0),
             )
         )
         log.write(
@@ -501,11 +502,11 @@ def test_an_old_header_log_loads_with_nan_poses(tmp_path):
         (lambda t: None, "cycle log not found"),
         (lambda t: "", "empty cycle log"),
         (lambda t: "a,b\n1,2\n", "not a cycle log (unexpected header)"),
-        (lambda t: t.replace(",359.25,,,,\n", ",359.25,,,,,7\n"), "line 3: 41 cells, expected 40"),
-        (lambda t: t.replace(",359.25,,,,\n", ",,,,\n"), "line 3: 39 cells, expected 40"),
-        (lambda t: t.replace('"placed, by hand"', "placed, by hand"), "line 2: 41 cells, expected 40"),
+        (lambda t: t.replace(",100.5,80\n", ",100.5,80,7\n"), "line 3: 43 cells, expected 42"),
+        (lambda t: t.replace(",359.25,,,,,100.5,80\n", ",,,,,100.5,80\n"), "line 3: 41 cells, expected 42"),
+        (lambda t: t.replace('"placed, by hand"', "placed, by hand"), "line 2: 43 cells, expected 42"),
         (lambda t: t.replace(',"T,1,G!",', ',"T,1,G!"x,'), "line 4: malformed row"),
-        (lambda t: t + "\n", "line 5: 0 cells, expected 40"),
+        (lambda t: t + "\n", "line 5: 0 cells, expected 42"),
     ],
 )
 def test_a_malformed_log_is_one_line_naming_file_and_line(tmp_path, edit, message):
