@@ -79,7 +79,7 @@ from harness.judge import (
     make_judge,
 )
 from harness.placement import NoPlacement, Placer, StartPose, spawn_target_xy, start_poses
-from harness.scoring import observed_result, score_result
+from harness.scoring import fitness_kind_of, observed_result, score_result
 from harness.setup import motor_states
 from khepera_common.checks import bind
 from khepera_hw.commands import BASE, GRIPPER
@@ -1029,7 +1029,7 @@ class DownloadRun:
             avoidance=self.avoidance[:n],
         )
         fit = score_result(result, self.genome.provenance)
-        if counts is self.truth_counts:
+        if counts is self.truth_counts and fitness_kind_of(self.genome.provenance) == "paper":
             fit["note"] += "; holding steps from the barrier, as for the judge"
         return fit
 

@@ -64,12 +64,6 @@ class HarnessGenome:
             raise HarnessError(f"{where}: {exc}") from None
         object.__setattr__(self, "weights", w)
 
-    @property
-    def fitness_kind(self) -> str:
-        """The fitness the genome was evolved for (its provenance's ``fitness_kind``; default ``"paper"``)."""
-        kind = self.provenance.get("fitness_kind")
-        return kind if isinstance(kind, str) else "paper"
-
     def run_record(self) -> Optional[dict[str, Any]]:
         """The parsed ``run.json`` of the genome's run folder, or None."""
         if self.run_manifest is None:
