@@ -120,7 +120,7 @@ def resolve_tables(tables_dir: Optional[PathLike] = None, cwd: Optional[PathLike
     default = default_tables_dir()
     if all((default / f).is_file() for f in CSV_FILES):
         why = "no complete set in ./tables/" if local.is_dir() else "no ./tables/ folder"
-        return load_table_source(default, f"embedded default tables ({default}; {why})")
+        return load_table_source(default, f"embedded default tables (calibration/default_tables; {why})")
     raise EvolveError(
         f"no tables: {local} does not hold {', '.join(CSV_FILES)} and the embedded default tables "
         f"({default}) are not generated yet; give --tables DIR (CSV tables or Evorobot .sam files)"
@@ -171,7 +171,7 @@ def resolve_world(world_file: Optional[PathLike] = None, gripper: Optional[PathL
     from that measured table (:meth:`simulator.world.World.with_gripper_table`), and the fingerprint is the
     resulting world's (the run keeps its data, so it can be rebuilt without either file)."""
     from simulator import load_world, paper_world_path
-    from simulator.world import world_path
+    from simulator.world import packaged_world_file, world_path
 
     try:
         path = world_path(world_file) if world_file is not None else paper_world_path()
@@ -181,10 +181,12 @@ def resolve_world(world_file: Optional[PathLike] = None, gripper: Optional[PathL
     except ValueError as exc:
         raise EvolveError(" ".join(str(exc).split())) from None
     if gripper is None:
-        return WorldSource(world=world, file=str(path), sha256=_sha256(path))
+        return WorldSource(world=world, file=packaged_world_file(path), sha256=_sha256(path))
     data = json.dumps(world.to_dict(), sort_keys=True).encode()
     return WorldSource(
-        world=world, file=f"{path} with the gripper measured in {gripper}", sha256=hashlib.sha256(data).hexdigest()
+        world=world,
+        file=f"{packaged_world_file(path)} with the gripper measured in {gripper}",
+        sha256=hashlib.sha256(data).hexdigest(),
     )
 
 

@@ -198,7 +198,9 @@ def load_tables(directory: Optional[PathLike] = None) -> SimTables:
     """
     if directory is None:
         folder = default_tables_dir()
-        return SimTables.from_table_set(load_table_set(folder), source=f"embedded default tables ({folder})")
+        return SimTables.from_table_set(
+            load_table_set(folder), source="embedded default tables (calibration/default_tables)"
+        )
     folder = Path(directory)
     if not folder.is_dir():
         raise SimulatorError(f"{folder}: table folder not found")

@@ -50,6 +50,7 @@ __all__ = [
     "paper_world_path",
     "world_names",
     "world_path",
+    "packaged_world_file",
     "gripper_table_changes",
     "CONTROL_STEP_S",
 ]
@@ -512,6 +513,9 @@ def world_path(name_or_path: PathLike) -> Path:
     """A world file: an existing path as it is, else the packaged world of that name (``paper``,
     ``evorobot``: :func:`world_names`); anything else is a one-line :class:`WorldError`."""
     path = Path(name_or_path)
+    packaged = path.parts[-3:-1] == ("simulator", "worlds") and path.stem in world_names()
+    if packaged and not path.exists():  # a packaged world as a run or genome names it (see packaged_world_file)
+        return Path(str(resources.files("simulator").joinpath("worlds", path.name)))
     if path.exists() or path.suffix or len(path.parts) > 1:
         return path
     if str(name_or_path) in world_names():
@@ -520,6 +524,17 @@ def world_path(name_or_path: PathLike) -> Path:
         f"{name_or_path}: no such world file, and no packaged world of that name "
         f"(the packaged worlds: {', '.join(world_names())})"
     )
+
+
+def packaged_world_file(path: PathLike) -> str:
+    """How a run or a genome names a world file: a packaged world as ``simulator/worlds/NAME.json`` (which
+    :func:`world_path` finds on any machine), any other file as given."""
+    p = Path(path)
+    try:
+        inside = p.resolve().parent == Path(str(resources.files("simulator").joinpath("worlds"))).resolve()
+    except OSError:
+        inside = False
+    return f"simulator/worlds/{p.name}" if inside and p.stem in world_names() else str(path)
 
 
 def load_world(path: PathLike) -> World:
