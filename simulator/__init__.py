@@ -10,6 +10,10 @@ Quick start::
 See docs/simulator.md for the rules and every choice.
 """
 
+# isort: off
+import simulator.numba_cache  # noqa: F401  (first: drops a stale numba cache before anything compiled loads)
+
+# isort: on
 from simulator.controller import (
     FIXED_WEIGHTS,
     N_WEIGHTS,
