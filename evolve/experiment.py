@@ -14,6 +14,8 @@ docs/evolution.md, "Experiment files"; in short::
     tables = "default"                    # "default" (./tables/ when complete, else the embedded tables) or a folder
     gripper = "gripper.csv"               # optional: a measured gripper table
 
+    [world_settings]  world fields changed from the world file's, dotted (controller.action_delay_ms = 13.0)
+
     [evaluation]   epochs, steps, seed_mode, reevaluate, reevaluate_lives
     [controller]   inputs, outputs, hidden, recurrent, activation, encoding
     [fitness]      kind = "paper" and its weights and penalties, or kind = "obstacle_avoidance"
@@ -59,7 +61,7 @@ EXPERIMENT_VERSION = 1
 PathLike = Union[str, Path]
 
 TOP_KEYS = ("format", "format_version", "name", "description", "seed", "replicates", "world", "tables", "gripper")
-SECTIONS = ("evaluation", "controller", "fitness", "optimizer", "execution")
+SECTIONS = ("evaluation", "controller", "fitness", "optimizer", "execution", "world_settings")
 EVALUATION_KEYS = ("epochs", "steps", "seed_mode", "reevaluate", "reevaluate_lives")
 GA_KEYS = ("parents", "offspring", "mutation_rate", "elitism", "weight_range")
 EXECUTION_KEYS = ("out", "workers", "executor", "scheduler")
@@ -180,6 +182,7 @@ class Experiment:
     world: str = "paper"
     tables: str = "default"
     gripper: Optional[str] = None
+    world_settings: dict[str, Any] = field(default_factory=dict)
     ga: GAConfig = field(default_factory=GAConfig)
     fitness: FitnessWeights = field(default_factory=FitnessWeights)
     fitness_kind: str = "paper"
@@ -296,6 +299,7 @@ class Experiment:
         weights = {k: v for k, v in fitness.items() if k != "kind"}
         fw = _checked(where, "fitness", lambda: FitnessWeights(**weights))
 
+        world_settings = _world_settings(_section(data, "world_settings", where), where)
         execution = _section(data, "execution", where)
         _unknown(execution, EXECUTION_KEYS, where, "a field of [execution]")
         execution = _execution(execution, where, base)
@@ -307,6 +311,7 @@ class Experiment:
             world=top.get("world", "paper"),
             tables=top.get("tables", "default"),
             gripper=top.get("gripper"),
+            world_settings=world_settings,
             ga=ga_cfg,
             fitness=fw,
             fitness_kind=fkind,
@@ -333,6 +338,8 @@ class Experiment:
         if self.gripper is not None:
             top["gripper"] = self.gripper
         ga = self.ga.to_dict()
+        if self.world_settings:
+            top["world_settings"] = dict(self.world_settings)
         top["evaluation"] = {k: ga[k] for k in EVALUATION_KEYS}
         top["controller"] = self.controller.table()
         top["fitness"] = {"kind": self.fitness_kind}
@@ -379,9 +386,9 @@ class Experiment:
 
     def results_dict(self) -> dict[str, Any]:
         """:meth:`to_dict` without what does not change the results (:data:`NOT_RESULTS`) and without the
-        tables, world and gripper (compared by their fingerprints)."""
+        tables, world, gripper and world settings (compared by the world's and the tables' fingerprints)."""
         data = self.to_dict()
-        for key in NOT_RESULTS + ("tables", "world", "gripper"):
+        for key in NOT_RESULTS + ("tables", "world", "gripper", "world_settings"):
             data.pop(key, None)
         return data
 
@@ -396,7 +403,7 @@ class Experiment:
     def resolve_world(self) -> Any:
         from evolve.sources import resolve_world
 
-        return resolve_world(self.world, self.gripper)
+        return resolve_world(self.world, self.gripper, self.world_settings)
 
     def run_spec(self, *, tables: Any = None, world: Any = None, date: str = "", command: str = "") -> Any:
         """The :class:`~evolve.run.RunSpec` of this experiment (tables and world resolved unless given); the
@@ -434,12 +441,37 @@ class Experiment:
             world=str(recorded.get("world", spec.world.file)),
             tables=str(spec.tables.directory),
             gripper=recorded.get("gripper"),
+            world_settings=dict(recorded.get("world_settings") or {}),
             ga=spec.ga,
             fitness=spec.fitness,
             fitness_kind=spec.fitness_kind,
             controller=spec.controller,
             optimizer=spec.optimizer,
         )
+
+
+def _world_settings(table: Mapping[str, Any], where: str) -> dict[str, Any]:
+    """[world_settings] as dotted world keys (``controller.action_delay_ms``), each checked on the paper's world
+    (:meth:`simulator.world.World.override`: an unknown key or a bad value is one line naming it)."""
+    from simulator.world import World, WorldError
+
+    flat: dict[str, Any] = {}
+
+    def walk(node: Mapping[str, Any], prefix: str) -> None:
+        for key, value in node.items():
+            if isinstance(value, Mapping):
+                walk(value, f"{prefix}{key}.")
+            else:
+                flat[f"{prefix}{key}"] = value
+
+    walk(table, "")
+    for key, value in flat.items():
+        try:
+            World.paper().override({key: value})
+        except WorldError as exc:
+            text = str(exc).replace("World.override: ", "")
+            raise ConfigError(f"{where}: world_settings.{key}: {text}") from None
+    return flat
 
 
 def _ga_config(where: str, optimizer: Mapping[str, Any], evaluation: Mapping[str, Any]) -> GAConfig:

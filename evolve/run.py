@@ -658,7 +658,7 @@ class Run:
                 "files": dict(spec.tables.files),
                 "sha256": spec.tables.sha256,
             },
-            "world": {"name": spec.world.world.name, "file": spec.world.file, "sha256": spec.world.sha256},
+            "world": _world_provenance(spec.world),
             "date": spec.date,
             "command": spec.command,
             **(dict(extra) if extra else {}),
@@ -746,3 +746,12 @@ def read_stats(path: PathLike) -> dict[str, np.ndarray]:
     :class:`CheckpointError`). :func:`load_stats` gives the same as a DataFrame."""
     frame = load_stats(path)
     return {name: frame[name].to_numpy() for name in STATS_COLUMNS}
+
+
+def _world_provenance(ws: Any) -> dict[str, Any]:
+    """The genome's record of its world: name, file, fingerprint; and the world's data when no file holds it (a
+    world with a measured gripper or an experiment's ``[world_settings]``), so the genome runs without its run."""
+    record: dict[str, Any] = {"name": ws.world.name, "file": ws.file, "sha256": ws.sha256}
+    if " with " in ws.file:
+        record["data"] = ws.world.to_dict()
+    return record

@@ -165,11 +165,17 @@ class WorldSource:
         return {"name": self.world.name, "file": self.file, "sha256": self.sha256, "data": self.world.to_dict()}
 
 
-def resolve_world(world_file: Optional[PathLike] = None, gripper: Optional[PathLike] = None) -> WorldSource:
+def resolve_world(
+    world_file: Optional[PathLike] = None,
+    gripper: Optional[PathLike] = None,
+    settings: Optional[Mapping[str, Any]] = None,
+) -> WorldSource:
     """The world: ``world_file`` (a world JSON) or the paper's (``simulator/worlds/paper.json``); with
     ``gripper`` (a table of ``khepera calibrate gripper``), its grasp window and procedure durations come
-    from that measured table (:meth:`simulator.world.World.with_gripper_table`), and the fingerprint is the
-    resulting world's (the run keeps its data, so it can be rebuilt without either file)."""
+    from that measured table (:meth:`simulator.world.World.with_gripper_table`); with ``settings`` (dotted
+    world keys, an experiment's ``[world_settings]``), those fields changed (:meth:`~simulator.world.World.override`).
+    With either, the fingerprint is the resulting world's (the run keeps its data, so it can be rebuilt without
+    the files)."""
     from simulator import load_world, paper_world_path
     from simulator.world import packaged_world_file, world_path
 
@@ -178,16 +184,19 @@ def resolve_world(world_file: Optional[PathLike] = None, gripper: Optional[PathL
         world = load_world(path)
         if gripper is not None:
             world = world.with_gripper_table(Path(gripper))
+        if settings:
+            world = world.override(settings)
     except ValueError as exc:
         raise EvolveError(" ".join(str(exc).split())) from None
-    if gripper is None:
+    if gripper is None and not settings:
         return WorldSource(world=world, file=packaged_world_file(path), sha256=_sha256(path))
+    file = packaged_world_file(path)
+    if gripper is not None:
+        file += f" with the gripper measured in {gripper}"
+    if settings:
+        file += " with " + ", ".join(f"{k} = {json.dumps(v)}" for k, v in settings.items())
     data = json.dumps(world.to_dict(), sort_keys=True).encode()
-    return WorldSource(
-        world=world,
-        file=f"{packaged_world_file(path)} with the gripper measured in {gripper}",
-        sha256=hashlib.sha256(data).hexdigest(),
-    )
+    return WorldSource(world=world, file=file, sha256=hashlib.sha256(data).hexdigest())
 
 
 def world_from_record(record: Any, where: str = "run.json") -> WorldSource:

@@ -111,6 +111,7 @@ SUMMARY_FORMAT = "khepera-hil download summary"
 _PICKUP_EVENTS = ("pickup_attempt", "pickup_success", "pickup_nothing", "wall_grasp")
 _RELEASE_EVENTS = ("release_outside", "release_inside")
 _JUDGES = ("sensors", "operator")
+_BACKOFFS = ("encoders", "speed")
 _check = bind(HarnessError)
 _SPEED_UNIT_S = 0.01  # a speed unit is one pulse per 10 ms (the protocol reference, section 2)
 _REPLY_END = 2  # the robot ends every reply with CR LF
@@ -136,6 +137,11 @@ class DownloadConfig:
             judge (0: never; the rules must then take contacts from the IR, ``contact_source="ir"``).
         encoder_deadline: a due ``H`` read is put off to the next cycle when the cycle's work so far plus the
             last ``H`` exchange's time would pass this share of the period.
+        backoff: how the pick-up's back-off covers ``world.pickup.backoff_mm``: ``"encoders"`` (the default) one
+            step at the speed that covers it, then, while the arm goes down, the wheels' counters say how far the
+            robot really went (the motors' acceleration and a fast approach take a few mm off it) and position
+            mode (``C``) goes the rest from where it stands; ``"speed"``: that one step only (open loop). With
+            ``encoder_every`` 0 or a missed reading, the back-off is the step alone.
     """
 
     epochs: int = 5
@@ -148,6 +154,7 @@ class DownloadConfig:
     rules: JudgeRules = field(default_factory=JudgeRules)
     encoder_every: int = 1
     encoder_deadline: float = 0.9
+    backoff: str = "encoders"
 
     def __post_init__(self) -> None:
         checked = {
@@ -161,6 +168,7 @@ class DownloadConfig:
             "encoder_deadline", self.encoder_deadline, positive=True, maximum=1.0
         )
         _check.one_of("judge", self.judge, _JUDGES)
+        _check.one_of("backoff", self.backoff, _BACKOFFS)
         if checked["encoder_every"] == 0 and self.rules.contact_source == "encoders":
             raise HarnessError(
                 "encoder_every 0 reads no encoders: the judge then needs its wall contacts from the IR "
@@ -184,23 +192,38 @@ class PhaseStep:
 
     Commands: ``("D", l, r)`` wheel speeds, ``("E", pos)`` arm position, ``("F", closed)`` fingers,
     ``("F?", False)`` open the fingers only if the barrier sees nothing (after a failed grasp), ``("A",)`` read
-    the arm's position (for the judge).
+    the arm's position (for the judge), ``("B",)`` complete the back-off from the wheels' counters
+    (``DownloadConfig.backoff``).
     """
 
     phase: str
     commands: tuple[tuple[Any, ...], ...] = ()
 
 
-def pickup_plan(world: World, backoff_speed: int, arm_down: int, arm_up: int, read_arm: bool = True) -> list[PhaseStep]:
+def pickup_plan(
+    world: World,
+    backoff_speed: int,
+    arm_down: int,
+    arm_up: int,
+    read_arm: bool = True,
+    complete_backoff: bool = False,
+) -> list[PhaseStep]:
     """The pick-up procedure, step by step, with the simulator's step counts (``world.pickup``); ``read_arm``:
-    read the arm's position for the judge as the fingers start to close."""
+    read the arm's position for the judge as the fingers start to close; ``complete_backoff``: at the second
+    step of lowering, go the rest of the back-off in position mode (``DownloadConfig.backoff``)."""
     arm: tuple[tuple[Any, ...], ...] = (("A",),) if read_arm else ()
     pu = world.pickup
     steps: list[PhaseStep] = []
     for k in range(pu.backoff_steps):
         steps.append(PhaseStep("pickup:backoff", ((("D", -backoff_speed, -backoff_speed),) if k == 0 else ())))
+    complete = complete_backoff and pu.backoff_steps > 0 and pu.lower_steps >= 2
     for k in range(pu.lower_steps):
-        steps.append(PhaseStep("pickup:lower", (("D", 0, 0), ("E", arm_down)) if k == 0 else ()))
+        cmds: tuple[tuple[Any, ...], ...] = ()
+        if k == 0:
+            cmds = (("D", 0, 0), ("E", arm_down))
+        elif k == 1 and complete:
+            cmds = (("B",),)
+        steps.append(PhaseStep("pickup:lower", cmds))
     for k in range(pu.close_steps):
         steps.append(PhaseStep("pickup:close", arm + (("F", True),) if k == 0 else ()))
     for k in range(pu.raise_steps):
@@ -272,6 +295,7 @@ class _Running:
     record: ProcedureRecord
     plan: list[PhaseStep]
     k: int = 0
+    backoff_from: Optional[tuple[int, int]] = None  # the wheels' counters as the back-off began
 
 
 @contextlib.contextmanager
@@ -446,7 +470,12 @@ class DownloadRun:
             else 0
         )
         read_arm = config.rules.read_arm
-        self._pickup_plan = pickup_plan(world, self.backoff_speed, self.arm_down, self.arm_up, read_arm)
+        self._backoff_pulses = round(pu.backoff_mm / robot.units.mm_per_pulse)
+        self.backoff_completions: list[float] = []  # mm position mode added to each completed back-off
+        complete = config.backoff == "encoders" and config.encoder_every > 0
+        self._pickup_plan = pickup_plan(
+            world, self.backoff_speed, self.arm_down, self.arm_up, read_arm, complete_backoff=complete
+        )
         self._release_plan = release_plan(world, self.arm_down, self.arm_up, read_arm)
         self._term = robot.settings.terminator_bytes
         self._rng = np.random.default_rng(config.seed)
@@ -536,6 +565,11 @@ class DownloadRun:
                     self.link_delay_s.append(rec.link_delay_s)
                     self.sensing_delay_s.append(rec.sensing_to_action_s)
                 return None
+            if kind == "C":
+                rec.commands.append(f"C,{cmd[1]},{cmd[2]}")
+                robot.set_position(cmd[1], cmd[2])
+                self.speeds = None  # position mode: the next D is sent whatever it says
+                return None
             if kind == "A":
                 rec.commands.append("T,1,H,1")
                 return g.read_arm_position()
@@ -594,6 +628,8 @@ class DownloadRun:
         self._enc_wait = 0
         self.encoder_reads += 1
         rec.encoders = (left, right)
+        if self.proc is not None and rec.phase == "pickup:backoff" and self.proc.backoff_from is None:
+            self.proc.backoff_from = (left, right)
         self._accumulate(t_robot)
         if self._enc_last is not None:
             counted = (_int32(left - self._enc_last[0]), _int32(right - self._enc_last[1]))
@@ -664,6 +700,10 @@ class DownloadRun:
         ok = True
         while self._pending:
             cmd = self._pending[0]
+            if cmd[0] == "B":
+                self._pending.pop(0)
+                ok = self._complete_backoff(rec, run) and ok
+                continue
             sent, value = self._try(rec, cmd)
             if cmd[0] == "A":  # the judge's reading: a failed one is not resent (it would hold the procedure up)
                 self._pending.pop(0)
@@ -684,6 +724,26 @@ class DownloadRun:
             self._judged(rec, ending(run.record.id, self.step))
             self._last_proc = run.record
             self.proc = None
+        return ok
+
+    def _complete_backoff(self, rec: CycleRecord, run: _Running) -> bool:
+        """The rest of the back-off in position mode: the wheels' counters now against those as it began; a
+        failed read leaves the back-off as it is (returns False), a failed ``C`` is not resent."""
+        if run.backoff_from is None:
+            return True
+        ok, got = self._try(rec, ("H",))
+        if not ok:
+            return False
+        (left, right), _ = got
+        goal = (run.backoff_from[0] - self._backoff_pulses, run.backoff_from[1] - self._backoff_pulses)
+        short = (_int32(left - goal[0]), _int32(right - goal[1]))  # pulses still to go back, per wheel
+        mm = self.robot.units.mm_per_pulse
+        if max(abs(short[0]), abs(short[1])) * mm < 0.5:
+            self.backoff_completions.append(0.0)
+            return True
+        ok, _ = self._try(rec, ("C", goal[0], goal[1]))
+        if ok:
+            self.backoff_completions.append(0.5 * (short[0] + short[1]) * mm)
         return ok
 
     def _control(self, rec: CycleRecord) -> bool:
@@ -1083,6 +1143,12 @@ class DownloadRun:
                 "pickup": [s.phase for s in self._pickup_plan],
                 "release": [s.phase for s in self._release_plan],
                 "backoff_speed": self.backoff_speed,
+                "backoff": self.config.backoff,
+                "backoff_completed_mm": {  # what position mode added to the speed step's back-off
+                    "count": len(self.backoff_completions),
+                    "median": _pct(self.backoff_completions, 50),
+                    "p95": _pct(self.backoff_completions, 95),
+                },
             },
             "uses_gripper": self.uses_gripper,
             "uses_target": self.uses_target,

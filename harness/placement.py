@@ -167,14 +167,16 @@ class SupervisorPlacer:
                 f"({pose.x:.1f}, {pose.y:.1f}, {pose.heading_deg:.1f} deg)"
             )
 
-        # the robot cannot be put on the old target, nor the target on the robot: try both orders
+        # the robot cannot be put on the old target, nor the target on the robot: the robot first, else the
+        # cylinder off the arena, the robot, then the cylinder
         try:
             sup.place_robot(pose.x, pose.y, pose.heading_deg)
             sup.place_object(pose.target_x, pose.target_y)
         except SupervisorError:
             try:
-                sup.place_object(pose.target_x, pose.target_y)
+                sup.remove_object()
                 sup.place_robot(pose.x, pose.y, pose.heading_deg)
+                sup.place_object(pose.target_x, pose.target_y)
             except SupervisorError as exc:
                 raise HarnessError(
                     f"epoch {pose.epoch + 1}: the mock supervisor cannot place the robot at "

@@ -168,6 +168,19 @@ def _same_files_anywhere(record: Mapping[str, Any]) -> Any:
     return None
 
 
+def _world_file(record: Optional[Mapping[str, Any]]) -> Optional[Path]:
+    """The world file a genome's record names: a packaged world (``simulator/worlds/NAME.json``) wherever the
+    toolkit is installed, any other file as given (relative to the working folder)."""
+    from simulator.world import WorldError, world_path
+
+    if record is None or not record.get("file"):
+        return None
+    try:
+        return world_path(str(record["file"]))
+    except WorldError:
+        return Path(str(record["file"]))
+
+
 def world_for_genome(genome: HarnessGenome, override: Optional[PathLike] = None) -> tuple[World, str]:
     """The world (procedure step counts, arena, trigger threshold) and where it came from."""
     from evolve.sources import resolve_world as evolve_world
@@ -182,8 +195,13 @@ def world_for_genome(genome: HarnessGenome, override: Optional[PathLike] = None)
             ws = world_from_record(run["world"], str(genome.run_manifest))
             return ws.world, f"world {ws.world.name!r} of the genome's run ({genome.run_manifest})"
         record = genome.world_record
-        if record is not None and record.get("file") and Path(str(record["file"])).is_file():
-            ws = evolve_world(str(record["file"]))
+        if record is not None and isinstance(record.get("data"), Mapping):
+            ws = world_from_record(record, str(genome.path))
+            kept = f"kept in the genome: {record.get('file')}"
+            return ws.world, f"world {ws.world.name!r} the genome was evolved in ({kept})"
+        file = _world_file(record)
+        if file is not None and file.is_file():
+            ws = evolve_world(str(file))
             if record.get("sha256") and ws.sha256 != record["sha256"]:
                 raise HarnessError(
                     f"{record['file']}: the world file changed since the genome was evolved "

@@ -772,9 +772,10 @@ def _transfer(results: list[tuple[Any, Any, Any, dict[str, Any]]], plans: list[A
     for col in ("genome", "lives", "robot: objects", "sim: objects", "objects ratio", "robot: fitness", "sim: fitness"):
         t.add_column(col, justify="right")
     t.add_column("fitness ratio", justify="right")
+    labels = _short_labels(list(per))
     for name, tr in per.items():
         t.add_row(
-            name,
+            labels[name],
             str(tr["lives"]),
             _num(tr["robot"]["objects"]),
             _num(tr["sim"]["objects"]),
@@ -884,3 +885,12 @@ def compare_command(
         more_genomes=tuple(genomes[1:]),
         lives=lives,
     )
+
+
+def _short_labels(paths: list[str]) -> dict[str, str]:
+    """Each genome path by the fewest trailing parts that tell it from the others (``rep00``, ``a/rep00``)."""
+    for n in range(1, 1 + max((len(Path(p).with_suffix("").parts) for p in paths), default=1)):
+        labels = {p: "/".join(Path(p).with_suffix("").parts[-n:]) for p in paths}
+        if len(set(labels.values())) == len(paths):
+            return labels
+    return {p: p for p in paths}

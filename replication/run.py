@@ -252,7 +252,7 @@ def _evolve(
         ga=cfg,
         fitness=experiment.fitness,
         tables=ts.source,
-        world=resolve_world(world),
+        world=resolve_world(world, settings=experiment.world_settings),
         date=date,
         command=command,
     )

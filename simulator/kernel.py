@@ -745,6 +745,13 @@ def step_robot(
     fwd = 0.0
     lat = 0.0
     turn = 0.0
+    if proc != PROC_NONE and st[i, S_PSTEP] == 0.0 and P[P_DELAY] > 0.0 and st[i, S_PREV_L] >= 0.0:
+        # a procedure's first step with an action delay: its command (back off, or stop) reaches the robot f
+        # of the step late, and until then the wheels run the previous step's command (the creep)
+        f = P[P_DELAY]
+        pl = int(st[i, S_PREV_L])
+        pr = int(st[i, S_PREV_R])
+        try_move(i, f * motor[0, pl, pr], f * motor[1, pl, pr], f * motor[2, pl, pr], st, rng, ev, P)
     if proc == PROC_PICKUP:
         if _pickup_step(i, st, rng, ev, P):
             move = True

@@ -93,6 +93,12 @@ def _error(tmp_path: Path, text: str) -> str:
         ("format_version = 2", "format_version must be 1, got 2"),
         ("format = 'khepera-hil world'\nformat_version = 1", "format must be"),
         ("format_version = 1\nseed = ", "not valid TOML"),
+        ("format_version = 1\n[world_settings]\nwheels.size = 3", "world_settings.wheels.size: unknown key"),
+        (
+            "format_version = 1\n[world_settings]\ncontroller.action_delay_ms = 150",
+            "world_settings.controller.action_delay_ms: controller.action_delay_ms must be at most one control step",
+        ),
+        ("format_version = 1\nworld_settings = 3", "[world_settings] must be a table, got 3"),
     ],
 )
 def test_a_malformed_or_contradictory_file_is_one_line_naming_the_field(tmp_path: Path, text: str, message: str):
@@ -241,6 +247,34 @@ def test_the_run_records_its_experiment_and_runs_it_again(tmp_path: Path, defaul
     line = one_error_line(
         _invoke("--resume", "--out", out, "--experiment", other_world, "--tables", default_tables_dir)
     )
+    assert "is not the run's world" in line
+
+
+def test_world_settings_change_the_world_the_run_evolves_in_and_the_genome_carries_it(
+    tmp_path: Path, default_tables_dir
+):
+    settings = "[world_settings]\ncontroller.action_delay_ms = 13.0\npickup.backoff_mm = 8\n"
+    text = 'world = "evorobot"\n' + SMALL + settings
+    exp = load_experiment(_write(tmp_path, text))
+    assert exp.world_settings == {"controller.action_delay_ms": 13.0, "pickup.backoff_mm": 8}
+    ws = exp.resolve_world()
+    assert ws.world.controller.action_delay_ms == 13.0 and ws.world.pickup.backoff_mm == 8
+    assert ws.world.name == "evorobot" and "controller.action_delay_ms = 13.0" in ws.file
+    plain = load_experiment(_write(tmp_path, 'world = "evorobot"\n' + SMALL, "plain.toml"))
+    assert ws.sha256 != plain.resolve_world().sha256
+    again = Experiment.from_dict(tomllib.loads(experiment_toml(exp.to_dict())), where="again")
+    assert again.world_settings == exp.world_settings and again.resolve_world().sha256 == ws.sha256
+    out = tmp_path / "run"
+    exp_file = _write(tmp_path, text)
+    result = _invoke("--experiment", exp_file, "--tables", default_tables_dir, "--out", out, "--workers", "1")
+    assert result.exit_code == 0, result.output
+    manifest = json.loads((out / "run.json").read_text())
+    assert manifest["world"]["data"]["controller"]["action_delay_ms"] == 13.0
+    genome = json.loads((out / "rep00" / "best.json").read_text())
+    assert genome["provenance"]["world"]["data"]["pickup"]["backoff_mm"] == 8  # runs without its run folder
+    # a changed setting is a changed world: --resume refuses it
+    changed = _write(tmp_path, text.replace("13.0", "20.0"), "changed.toml")
+    line = one_error_line(_invoke("--resume", "--out", out, "--experiment", changed, "--tables", default_tables_dir))
     assert "is not the run's world" in line
 
 

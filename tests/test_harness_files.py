@@ -335,3 +335,30 @@ def test_a_genome_in_a_run_folder_takes_the_runs_tables_and_world(tmp_path, defa
     change_one_value(copy / "motor.csv")
     with pytest.raises(HarnessError, match="motor.csv"):
         tables_for_genome(g)
+
+
+def test_a_genome_naming_a_packaged_world_finds_it_from_any_folder(tmp_path, monkeypatch):
+    from evolve.sources import resolve_world as evolve_world
+
+    ws = evolve_world("evorobot")
+    record = {"name": "evorobot", "file": "simulator/worlds/evorobot.json", "sha256": ws.sha256}
+    g = HarnessGenome(weights=np.zeros(24), path=str(tmp_path / "g.json"), provenance={"world": record})
+    monkeypatch.chdir(tmp_path)  # a user's folder, not the repository
+    world, note = world_for_genome(g)
+    assert world.name == "evorobot" and "simulator/worlds/evorobot.json" in note
+    gone = HarnessGenome(
+        weights=np.zeros(24), path=str(tmp_path / "g.json"), provenance={"world": {"file": "mine/w.json"}}
+    )
+    with pytest.raises(HarnessError, match="mine/w.json.*gone"):
+        world_for_genome(gone)
+
+
+def test_a_genome_that_keeps_its_worlds_data_needs_no_file(tmp_path, monkeypatch):
+    from simulator.world import World
+
+    world = World.paper().override({"controller.action_delay_ms": 13.0, "pickup.backoff_mm": 8.0})
+    record = {"name": "paper", "file": "simulator/worlds/paper.json with settings", "data": world.to_dict()}
+    g = HarnessGenome(weights=np.zeros(24), path=str(tmp_path / "g.json"), provenance={"world": record})
+    monkeypatch.chdir(tmp_path)
+    w, note = world_for_genome(g)
+    assert w.pickup.backoff_mm == 8.0 and w.controller.action_delay_ms == 13.0 and "kept in the genome" in note

@@ -68,6 +68,7 @@ def run(
     observer=None,
     rules=None,
     name="run",
+    backoff="encoders",
 ):
     robot = open_mock(query)
     sup = find_supervisor(robot)
@@ -75,7 +76,9 @@ def run(
         placer = SupervisorPlacer(sup)
     elif callable(placer):
         placer = placer(sup, robot)
-    cfg = DownloadConfig(epochs=epochs, steps=steps, seed=seed, judge=judge, rules=rules or JudgeRules())
+    cfg = DownloadConfig(
+        epochs=epochs, steps=steps, seed=seed, judge=judge, rules=rules or JudgeRules(), backoff=backoff
+    )
     log = CycleLog(tmp_path / f"{name}.csv")
     r = DownloadRun(
         robot,
@@ -170,6 +173,61 @@ def test_start_positions_follow_the_simulators_rule_and_the_supervisor_places_th
     assert pose["heading"] == pytest.approx(expected[0].heading_deg)
     assert (obj["x"], obj["y"]) == pytest.approx((expected[0].target_x, expected[0].target_y))
     robot2.close()
+
+
+def test_placement_swaps_a_robot_and_a_target_that_stand_on_each_others_new_places():
+    from harness.placement import StartPose
+
+    robot = open_mock()
+    sup = find_supervisor(robot)
+    try:
+        sup.place_robot(200.0, 175.0, 0.0)
+        sup.place_object(300.0, 175.0)
+        # the robot goes where the target is and the target where the robot is: neither order works alone
+        swap = StartPose(epoch=1, x=300.0, y=175.0, heading_deg=90.0, target_x=200.0, target_y=175.0)
+        note = SupervisorPlacer(sup).place_epoch(swap, 2)
+        pose, obj = sup.pose(), sup.object_state()
+        assert (pose["x"], pose["y"], obj["x"], obj["y"]) == pytest.approx((300.0, 175.0, 200.0, 175.0))
+        assert "placed the robot at (300.0, 175.0" in note
+    finally:
+        robot.close()
+
+
+def _net_backoffs(rows):
+    """Per pick-up: how far the robot went back along its heading, from the reading that fired it until the
+    fingers close (the simulator's pick-up judges the pose there)."""
+    out = []
+    for i, r in enumerate(rows):
+        if r["phase"] == "pickup:backoff" and rows[i - 1]["phase"] != "pickup:backoff":
+            a = r  # the cycle that read the sensors and fired the pick-up (its true pose: at the reading)
+            b = next((x for x in rows[i:] if x["phase"] == "pickup:close"), None)
+            if b is None or not a["true_x"] or not b["true_x"]:
+                continue
+            h = math.radians(float(a["true_heading"]))
+            dx, dy = float(b["true_x"]) - float(a["true_x"]), float(b["true_y"]) - float(a["true_y"])
+            out.append(-(dx * math.cos(h) + dy * math.sin(h)))
+    return out
+
+
+def test_the_back_off_is_completed_from_the_wheels_counters_over_a_slow_line(tables, tmp_path):
+    w = random_weights(1, PICKER)[0]
+    got = {}
+    for mode in ("encoders", "speed"):
+        robot, sup, r, s, rows = run(
+            tables, tmp_path, w, steps=300, query="line_rate=1&baud=38400", backoff=mode, name=mode
+        )
+        robot.close()
+        got[mode] = (_net_backoffs(rows), s["procedure_steps"], [x["commands"] for x in rows])
+    backs, steps, commands = got["encoders"]
+    assert len(backs) >= 3 and steps["backoff"] == "encoders" and steps["backoff_completed_mm"]["count"] >= 3
+    assert any(c.startswith("C,") for cmd in commands for c in cmd.split(";"))
+    speed_backs, speed_steps, speed_commands = got["speed"]
+    assert not any(c.startswith("C,") for cmd in speed_commands for c in cmd.split(";"))
+    assert speed_steps["backoff_completed_mm"]["count"] == 0
+    # the motors' acceleration takes mm off the open-loop step; the counters give them back
+    backoff = WORLD.pickup.backoff_mm
+    assert np.median(speed_backs) < backoff - 1.0
+    assert abs(np.median(backs) - backoff) < 1.0
 
 
 def test_each_cycle_logs_the_supervisors_true_pose(tables, tmp_path):

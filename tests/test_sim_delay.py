@@ -58,7 +58,7 @@ def test_no_delay_moves_at_once_and_a_full_step_of_delay_runs_the_last_command()
 def test_a_procedure_leaves_the_wheels_stopped_and_a_new_epoch_starts_standing():
     sim = make(40.0)
     move(sim, [4, 4, 0, 0])
-    sim.step([4, 4, 1, 0])  # a pick-up: the procedure drives (its back-off is not delayed)
+    sim.step([4, 4, 1, 0])  # a pick-up: the procedure drives
     while sim.state()["procedure"] != "none":
         sim.step([4, 4, 0, 0])
     assert move(sim, [4, 4, 0, 0]) == pytest.approx((0.6 * 4.0, 0.0, 0.0))
@@ -66,6 +66,18 @@ def test_a_procedure_leaves_the_wheels_stopped_and_a_new_epoch_starts_standing()
     sim.place_robot(0, 300.0, 175.0, 0.0)
     park_target(sim)
     assert move(sim, [4, 4, 0, 0]) == pytest.approx((0.6 * 4.0, 0.0, 0.0))
+
+
+def test_a_procedures_command_is_late_too_the_body_creeps_on_before_the_back_off():
+    backoff = World.paper().pickup.backoff_mm
+    for delay_ms, creep in ((0.0, 0.0), (40.0, 0.4 * 4.0)):
+        sim = make(delay_ms)
+        move(sim, [4, 4, 0, 0])
+        assert move(sim, [4, 4, 1, 0]) == pytest.approx((creep - backoff, 0.0, 0.0))
+        assert sim.state()["procedure"] == "pickup"
+        assert move(sim, [4, 4, 0, 0]) == pytest.approx((0.0, 0.0, 0.0))  # lowering: the wheels stand
+    sim = make(40.0)  # a pick-up from standing: nothing to creep on with
+    assert move(sim, [STAY, STAY, 1, 0]) == pytest.approx((-backoff, 0.0, 0.0))
 
 
 def test_with_noise_the_fused_run_equals_stepping_and_the_delay_changes_the_run(default_tables_dir):

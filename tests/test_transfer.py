@@ -97,6 +97,8 @@ def test_compare_runs_several_genomes_for_several_lives_on_matched_starts(tmp_pa
     result = _invoke(*genomes, *args, "--world", "evorobot", "--log", log)
     assert result.exit_code == 0, result.output
     assert "transfer on matched starts" in result.output and "floor (the weakest individual" in result.output
+    rows = [line for line in result.output.splitlines() if line.lstrip("│ ").startswith(("g0 ", "g1 "))]
+    assert len(rows) == 2  # each genome named by its file, not a cut-off folder
     data = json.loads((tmp_path / "c-transfer.json").read_text())
     assert data["robot_figures"] == "mock ground truth" and len(data["individuals"]) == 2
     tables, world = load_tables(default_tables_dir), load_world("evorobot")
