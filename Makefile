@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo replicate architectures test lint format test-slow test-all bench tables clean
+.PHONY: demo replicate replicate-all architectures test lint format test-slow test-all bench tables clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -16,11 +16,16 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(VENV)/bin/khepera demo
 
-## make replicate: the paper's replication in one command, in both placements (worlds evorobot and paper) and both
-## table sets: evolve, test on fresh lives in simulation, 4 lives per individual on the mock robot (1 over a pty,
-## 3 on its virtual clock), the transfer; writes out/replication/report.md (docs/replication.md), with the stage times
+## make replicate: the paper's replication in one command, in both placements (worlds evorobot and paper), on the
+## tables measured from the mock robot: evolve, test on fresh lives in simulation, 4 lives per individual on the mock
+## robot (1 over a pty, 3 on its virtual clock), the transfer; writes out/replication/report.md (docs/replication.md)
 replicate: $(STAMP)
-	$(VENV)/bin/khepera replicate --out out/replication
+	$(VENV)/bin/khepera replicate --out out/replication --no-real
+
+## make replicate-all: the same with the real Evorobot sweeps as a second table set (another robot's sensors on the
+## mock robot; about twice the time), when ../shared/data/evorobot-samples is there ($$KHEPERA_SAMPLES_DIR)
+replicate-all: $(STAMP)
+	$(VENV)/bin/khepera replicate --out out/replication-all
 
 ## make architectures: the paper's section 6 comparison: its perceptron against a hidden layer (5-4-4), an Elman
 ## layer (5-4-4) and more sensors (9-4, 9-4-4), evolve/experiments/architectures/*.toml, 10 replicates x 300

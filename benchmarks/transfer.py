@@ -17,14 +17,19 @@ Prints, per world and table set, one figure a line (``name: value unit``)::
     transfer floor, <world>, <tables>: <objects per life of the weakest individual on the robot> objects
     transfer fitness, <world>, <tables>: <robot / simulation, the fitness of the events>
     pty overruns, <world>, <tables>: <overruns> of <cycles> cycles
+    pty sensing-to-action, <world>, <tables>: <the lives' median delay from the reading to the D command> ms
 
-then the time it took. With the defaults (the default world, both table sets, 2 lives, 10 robots at once at time
-scale 10) about 2 minutes on 2 cores: 2 x 2 batches of 10 lives of 2,500 cycles of 10 ms.
+then the time it took. With the defaults (the default world, the mock table set, 2 lives, 5 robots at once at time
+scale 5, where the 2-core machine's loop keeps up: 10 at once overran 7 % of the cycles) about 3.5 minutes on 2
+cores: 4 batches of 5 lives of 2,500 cycles of 20 ms. Time scale 5, not make replicate's 10: every ms the pty
+and the operating system add is 5 robot-ms here and 10 there (the sensing-to-action delay: 19.6 ms at 5, 22.4
+at 10, 14 in process, where the simulator applies 13), and the controllers feel it.
 """
 
 from __future__ import annotations
 
 import argparse
+import statistics
 import sys
 import tempfile
 import time
@@ -57,11 +62,11 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--replication", type=Path, default=ROOT / "docs" / "replication")
     ap.add_argument("--world", default="evorobot", help="worlds, comma-separated (default: the replication's)")
-    ap.add_argument("--tables", default="mock,real", help="table sets, comma-separated")
+    ap.add_argument("--tables", default="mock", help="table sets, comma-separated (mock, real)")
     ap.add_argument("--lives", type=int, default=2, help="lives per individual, all over a pty")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--time-scale", type=float, default=10.0)
-    ap.add_argument("--robots-at-once", type=int, default=10)
+    ap.add_argument("--time-scale", type=float, default=5.0)
+    ap.add_argument("--robots-at-once", type=int, default=5)
     ap.add_argument("--epochs", type=int, default=5)
     ap.add_argument("--steps", type=int, default=500)
     args = ap.parse_args(argv)
@@ -149,6 +154,14 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"robot objects per life, {world}, {label}: {o['robot']['objects']:.2f} objects")
                 print(f"simulated objects per life, {world}, {label}: {o['sim']['objects']:.2f} objects")
                 print(f"pty overruns, {world}, {label}: {overruns} of {cycles} cycles")
+                delays = [
+                    float(x.timing["sensing_to_action_median_s"])
+                    for x in lives
+                    if x.timing.get("sensing_to_action_median_s") is not None
+                ]
+                if delays:
+                    ms = 1000.0 * statistics.median(delays)
+                    print(f"pty sensing-to-action, {world}, {label}: {ms:.1f} ms")
                 incomplete = sum(1 for x in lives if not x.complete)
                 if incomplete:
                     print(f"lives not completed, {world}, {label}: {incomplete} lives")

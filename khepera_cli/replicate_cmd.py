@@ -174,7 +174,7 @@ def replicate_command(
     robots_at_once: Annotated[
         int,
         typer.Option("--robots-at-once", help="Mock robots served on ptys at once (a thread of this command each)."),
-    ] = 10,
+    ] = 5,
     experiment: Annotated[
         str,
         typer.Option(

@@ -7,6 +7,7 @@ import math
 import os
 import platform
 import shlex
+import statistics
 import sys
 from pathlib import Path
 from typing import Any, Mapping, Optional, Sequence
@@ -351,7 +352,22 @@ def _judge_section(res: SetResult) -> list[str]:
         ]
         lines.append("| " + " | ".join(cells) + " |")
     js = res.robot_summary("judge")
-    lines.append("| **mean** | | " + " | ".join(_cell(k, js[k][0]) for k, _ in METRICS) + " | | | | |")
+    total: dict[str, list[int]] = {"pickup_outcome": [0, 0], "release_outcome": [0, 0]}
+    for rt in res.robot:
+        for name, a in rt.accuracy().items():
+            if name in total:
+                total[name][0] += a["correct"]
+                total[name][1] += a["total"]
+
+    def overall(name: str) -> str:
+        c, n = total[name]
+        return f"{c}/{n} ({100.0 * c / n:.1f} %)" if n else "-"
+
+    lines.append(
+        "| **mean** (agreement: all) | | "
+        + " | ".join(_cell(k, js[k][0]) for k, _ in METRICS)
+        + f" | {overall('pickup_outcome')} | {overall('release_outcome')} | | |"
+    )
     lines.append("")
     return lines
 
@@ -509,7 +525,27 @@ def replicate_report(
             f"overran ({100.0 * overruns / cycles if cycles else 0.0:.2f} %; details per replicate below).",
             "",
         ]
+    lines += _delay_lines(results)
     lines += _worlds_section(results)
     for r in results:
         lines += _set_section(r)
     return atomic_write_text(out / "report.md", "\n".join(lines) + "\n", error=ReplicationError)
+
+
+def _delay_lines(results: Sequence[Any]) -> list[str]:
+    """The link's sensing-to-action delay the robot's lives logged, beside the one the simulator applied."""
+    parts = []
+    for clock, what in (("pty", "over the pty"), ("virtual", "on the virtual clock")):
+        d = [r.pty_timing()["sensing_to_action_median_s"].get(clock) for r in results]
+        d = [x for x in d if x is not None]
+        if d:
+            parts.append(f"{what} {1000.0 * statistics.median(d):.1f} ms")
+    if not parts:
+        return []
+    applied = sorted({f"{r.action_delay_ms:g} ms" for r in results})
+    sim = f"; the simulator applied {', '.join(applied)} (world setting controller.action_delay_ms)" if applied else ""
+    return [
+        "The link's delay from the robot reading its sensors to the motor command reaching it (the median of the "
+        f"lives' medians, robot time): {', '.join(parts)}{sim}.",
+        "",
+    ]

@@ -98,7 +98,11 @@ class RobotLife:
             fitness_truth=(fit.get("truth") or {}).get("value"),
             fitness_judge=(fit.get("judge") or {}).get("value"),
             accuracy=summary.get("accuracy"),
-            timing=dict(summary.get("timing") or {}),
+            timing={
+                **dict(summary.get("timing") or {}),
+                # the median time from the sensor reading to the motor command reaching the robot (robot seconds)
+                "sensing_to_action_median_s": (summary.get("link_delay") or {}).get("sensing_to_action_median_s"),
+            },
             log=str(summary["log"]),
             summary=summary_path,
         )

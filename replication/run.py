@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import math
+import statistics
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Optional, Protocol
@@ -114,6 +115,7 @@ class SetResult:
     timings: dict[str, float] = field(default_factory=dict)
     evaluator: str = ""
     world_file: str = ""
+    action_delay_ms: float = 0.0  # the simulator's sensing-to-action delay in this world (controller.action_delay_ms)
 
     @property
     def name(self) -> str:
@@ -151,13 +153,24 @@ class SetResult:
 
         return min(done, key=key)
 
-    def pty_timing(self) -> dict[str, int]:
-        """Cycles and overruns of the pty lives, over all individuals."""
+    def pty_timing(self) -> dict[str, Any]:
+        """Cycles and overruns of the pty lives, over all individuals; the median over the lives of each life's
+        median sensing-to-action delay, per clock (robot seconds; None where no life logged one)."""
         lives = [x for t in self.robot for x in t.lives if x.clock == "pty"]
+        delays: dict[str, Optional[float]] = {}
+        for clock in ("pty", "virtual"):
+            d = [
+                float(x.timing["sensing_to_action_median_s"])
+                for t in self.robot
+                for x in t.lives
+                if x.clock == clock and x.timing.get("sensing_to_action_median_s") is not None
+            ]
+            delays[clock] = statistics.median(d) if d else None
         return {
             "lives": len(lives),
             "cycles": sum(int(x.timing.get("cycles", 0)) for x in lives),
             "overruns": sum(int(x.timing.get("overruns", 0)) for x in lives),
+            "sensing_to_action_median_s": delays,
         }
 
     def to_dict(self) -> dict[str, Any]:
@@ -166,7 +179,7 @@ class SetResult:
             "format": RESULTS_FORMAT,
             "format_version": 2,
             "label": self.label,
-            "world": {"name": self.world, "file": self.world_file},
+            "world": {"name": self.world, "file": self.world_file, "action_delay_ms": self.action_delay_ms},
             "tables": self.table_set.to_dict(),
             "settings": s.to_dict(),
             "run": str(self.run_dir),
@@ -471,6 +484,7 @@ def replicate(
         timings=timings,
         evaluator=described,
         world_file=portable_world_file(run.spec.world.file),
+        action_delay_ms=float(run.spec.world.world.controller.action_delay_ms),
     )
     atomic_write_json(
         directory / "results.json", relative_paths(result.to_dict(), Path(out)), safe=True, error=ReplicationError

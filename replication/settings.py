@@ -146,7 +146,7 @@ class ReplicationSettings:
     world: Optional[str] = None
     robot_lives: int = 4
     pty_lives: int = 1
-    robots_at_once: int = 10
+    robots_at_once: int = 5
     experiment: str = DEFAULT_EXPERIMENT
 
     def __post_init__(self) -> None:

@@ -228,6 +228,15 @@ def test_the_report_holds_what_the_logs_and_the_simulator_say(tiny):
                 np.mean([x["judge_events"]["release_outside"] for x in lives]), abs=0.006
             )
             assert cells[-2] == f"{lives[0]['timing']['overruns']} / 60"
+        # the agreement over all lives: the replicates' own summed
+        for col in (-4, -3):
+            parts = [judge[f"rep{r:02d}"][col].split("/") for r in (0, 1) if judge[f"rep{r:02d}"][col] != "-"]
+            c, n = sum(int(p[0]) for p in parts), sum(int(p[1]) for p in parts)
+            want = f"{c}/{n} ({100.0 * c / n:.1f} %)" if n else "-"
+            assert judge["**mean** (agreement: all)"][col] == want
+    # the link's delay the lives logged, beside the simulator's
+    assert "The link's delay from the robot reading its sensors to the motor command reaching it" in report
+    assert "the simulator applied 13 ms (world setting controller.action_delay_ms)" in report
     # the worlds and sets side by side, with the paper's figures
     final = report.split("## The placements side by side", 1)[1].split("\n## ", 1)[0]
     for label, world in runs:
