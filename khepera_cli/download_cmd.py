@@ -49,6 +49,14 @@ JudgeOption = Annotated[
         help="Who scores on the robot: 'sensors' (barrier and IR) or 'operator' (a key press marks a release outside).",
     ),
 ]
+BackoffOption = Annotated[
+    str,
+    typer.Option(
+        "--backoff",
+        help="The pick-up's back-off: 'encoders' (one step at speed, then the wheels' counters say how far it got "
+        "and position mode goes the rest) or 'speed' (the step alone, open loop).",
+    ),
+]
 NoPlacementOption = Annotated[
     bool, typer.Option("--no-placement", help="Do not place the robot and target before each epoch; just go on.")
 ]
@@ -524,6 +532,7 @@ def _run(
     *,
     more_genomes: tuple[Path, ...] = (),
     lives: int = 1,
+    backoff: str = "encoders",
 ) -> None:
     from harness.cycle import DownloadConfig, quiet_link_warnings
     from harness.genome import load_harness_genome
@@ -537,7 +546,10 @@ def _run(
         plans = []
         for gi, path in enumerate(genomes):
             g = load_harness_genome(path)
-            configs = [DownloadConfig(epochs=epochs, steps=steps, seed=seed + k, judge=judge) for k in range(lives)]
+            configs = [
+                DownloadConfig(epochs=epochs, steps=steps, seed=seed + k, judge=judge, backoff=backoff)
+                for k in range(lives)
+            ]
             check_number("--time-scale", connection.time_scale, positive=True)
             base = log if log is not None else default_log_path(g)
             logs = [_life_log(base, gi, k, len(genomes), lives) for k in range(lives)]
@@ -835,9 +847,25 @@ def download_command(
     world: WorldOption = None,
     force: ForceOption = False,
     yes: YesOption = False,
+    backoff: BackoffOption = "encoders",
 ) -> None:
     """Run an evolved controller on the robot in its 100 ms loop, log every cycle, score the events."""
-    _run(genome, connection, epochs, steps, judge, no_placement, log, seed, compare_sim, tables, world, force, yes)
+    _run(
+        genome,
+        connection,
+        epochs,
+        steps,
+        judge,
+        no_placement,
+        log,
+        seed,
+        compare_sim,
+        tables,
+        world,
+        force,
+        yes,
+        backoff=backoff,
+    )
 
 
 @with_connection()
@@ -865,6 +893,7 @@ def compare_command(
             "(matched starts).",
         ),
     ] = 1,
+    backoff: BackoffOption = "encoders",
 ) -> None:
     """Run genomes on the robot and in the simulator on matched starts: the event tables side by side, the transfer
     (robot / simulation, objects out and fitness) per genome and over all, and the weakest on the robot."""
@@ -884,6 +913,7 @@ def compare_command(
         yes,
         more_genomes=tuple(genomes[1:]),
         lives=lives,
+        backoff=backoff,
     )
 
 

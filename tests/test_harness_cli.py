@@ -147,6 +147,21 @@ def test_bad_options_are_one_line(genome, tmp_path):
     assert result.exit_code == 1 and "--log" in one_error_line(result)
     result = invoke("download", tmp_path / "missing.json", "--port", "mock://")
     assert result.exit_code == 1 and "not found" in one_error_line(result)
+    result = invoke("compare", genome, "--port", "mock://", "--backoff", "wheels", "--log", tmp_path / "b.csv")
+    assert result.exit_code == 1 and "backoff" in one_error_line(result) and "encoders" in one_error_line(result)
+
+
+def test_the_open_loop_back_off_is_an_option(genome, tmp_path):
+    for mode in ("speed", "encoders"):
+        log = tmp_path / f"{mode}.csv"
+        url = "mock://?seed=3&line_rate=1&baud=38400"  # a line as slow as the robot's: the step falls short
+        args = ("--port", url, "--epochs", "1", "--steps", "80", "--log", log, "--backoff", mode)
+        result = invoke("download", genome, *args)
+        assert result.exit_code == 0, result.output
+        summary = json.loads(log.with_suffix(".json").read_text())
+        assert summary["config"]["backoff"] == summary["procedure_steps"]["backoff"] == mode
+        position = [r for r in read_cycle_log(log) if "C," in r["commands"]]
+        assert bool(position) == (mode == "encoders") and all(r["phase"] == "pickup:lower" for r in position)
 
 
 def test_a_disconnect_ends_the_command_non_zero_with_the_log_kept(genome, tmp_path):
