@@ -20,7 +20,8 @@ cylinder, faces the right-hand wall at a random gap (0..45 mm) and angle (+-60 d
 the arm, reads the arm's position and opens; the truth's ``release_outside`` against the judge's rule (the arm
 resting on the wall and a wall ahead or close at a slant: ``JudgeRules``; the touch by the wheels is not
 scripted) and against the sensors alone, ``min(s2, s3) >= release_front``, for the default threshold and a few
-others. ``--no-downloads`` skips part 1.
+others; and the default rule: the rise of s2 + s3 from before the release to after it (``release_seen``).
+``--no-downloads`` skips part 1.
 
 Prints one figure a line, as ``name: value unit``.
 """
@@ -55,14 +56,14 @@ SETUPS = (
     (
         "before (IR only, wheels spinning at a wall), ",
         "&blocked_slip=1",
-        JudgeRules(contact_source="ir", read_arm=False),
+        JudgeRules(contact_source="ir", read_arm=False, release_rule="trigger"),
     ),
 )
 
 
 def scripted_releases(n: int, seed: int) -> np.ndarray:
-    """(n, 4): min(s2, s3) and max(s2, s3) before the release, the arm's position as the fingers open, and 1
-    when the truth says it fell outside."""
+    """(n, 5): min(s2, s3) and max(s2, s3) before the release, the arm's position as the fingers open, 1 when
+    the truth says it fell outside, and the rise of s2 + s3 from before the release to after it (the arm up)."""
     rng = np.random.default_rng(seed)
     rows = []
     with Khepera.open(f"mock://?seed={seed}") as robot:
@@ -95,8 +96,10 @@ def scripted_releases(n: int, seed: int) -> np.ndarray:
             clock.sleep(0.6)
             g.arm_up()
             clock.sleep(0.9)
+            after = robot.read_proximity()
             outside = any(e["kind"] == "release_outside" for e in sup.events()[before:])
-            rows.append((min(ir[2], ir[3]), max(ir[2], ir[3]), arm, float(outside)))
+            rise = after[2] + after[3] - ir[2] - ir[3]
+            rows.append((min(ir[2], ir[3]), max(ir[2], ir[3]), arm, float(outside), rise))
     return np.asarray(rows)
 
 
@@ -201,19 +204,30 @@ def main() -> None:
         default = r.release_front
         print(f"judge, scripted releases outside in the sample: {100 * truth.mean():.1f} %")
         rested = rows[:, 2] < r.arm_rest
-        judged = rested & ((rows[:, 0] >= r.release_front) | (rows[:, 1] >= r.release_oblique))
-        print(
-            f"judge, scripted release outcome agreement, the arm on the wall and the sensors (default): "
-            f"{100 * (judged == truth).mean():.1f} % (outside judged inside {int((truth & ~judged).sum())}, "
-            f"inside judged outside {int((~truth & judged).sum())}, of {len(truth)})"
-        )
-        for kind, t, j in (("release_outside", truth, judged), ("release_inside", ~truth, ~judged)):
-            both = int((t & j).sum())
-            union = int((t | j).sum())
+        at_trigger = rested & ((rows[:, 0] >= r.release_front) | (rows[:, 1] >= r.release_oblique))
+        after = rows[:, 4] < r.release_seen
+        for name, judged in (
+            (f"the reading after against the trigger's, s2 + s3 up {r.release_seen} or more: inside (default)", after),
+            ("at the trigger, the arm on the wall and the sensors (release_rule trigger)", at_trigger),
+        ):
+            tag = "" if judged is after else "at the trigger, "
             print(
-                f"judge agreement, scripted releases, {kind}: {100 * both / max(1, union):.1f} % "
-                f"({both} of {union} events; judge {int(j.sum())}, truth {int(t.sum())})"
+                f"judge, scripted release outcome agreement, {name}: "
+                f"{100 * (judged == truth).mean():.1f} % (outside judged inside {int((truth & ~judged).sum())}, "
+                f"inside judged outside {int((~truth & judged).sum())}, of {len(truth)})"
             )
+            for kind, t, j in (("release_outside", truth, judged), ("release_inside", ~truth, ~judged)):
+                both = int((t & j).sum())
+                union = int((t | j).sum())
+                print(
+                    f"judge agreement, scripted releases, {tag}{kind}: {100 * both / max(1, union):.1f} % "
+                    f"({both} of {union} events; judge {int(j.sum())}, truth {int(t.sum())})"
+                )
+        rise_in, rise_out = rows[~truth, 4], rows[truth, 4]
+        if len(rise_in) and len(rise_out):
+            print(f"judge, scripted releases, s2 + s3 rise after a release inside, lowest: {rise_in.min():.0f} counts")
+            high = rise_out.max()
+            print(f"judge, scripted releases, s2 + s3 rise after a release outside, highest: {high:.0f} counts")
         for th in sorted({default, 20, 40, 100, 200, 450}):
             agree = ((rows[:, 0] >= th) == truth).mean()
             label = " (default)" if th == default else ""

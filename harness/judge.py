@@ -13,7 +13,12 @@ person sees. Two judges, with the simulator's event vocabulary:
     reached the floor, short of it (a smaller reading) that the fingers rest on a wall top. Without an arm
     reading, a pick-up that got nothing, started with a wall ahead: at least ``wall_ahead_count`` of the six
     front sensors s0..s5 at or above ``wall_ahead`` (a wall is wide; the small target lights one or two);
-  - ``release_outside`` / ``release_inside``: the head is past a wall when the arm, lowered to release,
+  - ``release_outside`` / ``release_inside`` (``release_rule="after"``, the default): a cylinder released
+    inside stands at the gripper's head, 32.5 mm ahead of the body, where the front sensors see it; one
+    released over a wall is gone. So the first reading after the release procedure (the robot has not moved
+    since the trigger) against the trigger's: the front sensors' sum ``s2 + s3`` up by ``release_seen`` or
+    more is a release inside, else outside. An epoch that ends before that reading falls back on the rule
+    at the trigger (``release_rule="trigger"``): the head is past a wall when the arm, lowered to release,
     rests on the wall (the arm's position as the fingers open, as above) and at the release trigger the
     body touched the wall (the last encoder reading stalled, or a contact under way), or both front sensors
     (``min(s2, s3)``) were at or above ``release_front`` (a wall ahead), or one of them at or above
@@ -97,6 +102,7 @@ __all__ = [
 JUDGED_KINDS: tuple[str, ...] = EVENT_KINDS[:-1]
 #: Where the sensor judge takes wall contacts from.
 CONTACT_SOURCES: tuple[str, ...] = ("encoders", "ir")
+RELEASE_RULES: tuple[str, ...] = ("after", "trigger")
 
 
 @dataclass(frozen=True)
@@ -110,6 +116,8 @@ class JudgeRules:
     barrier_threshold: int = 100
     release_front: int = 40  #: the head is 32.5 mm beyond the body: any wall in view (docs/harness.md)
     release_oblique: int = 650  #: with the arm on a wall: one front sensor this bright is a wall close at a slant
+    release_rule: str = "after"  #: "after": the reading after the release against the trigger's; "trigger": at it
+    release_seen: int = 200  #: s2 + s3 up by this much after the release: the cylinder stands in front (inside)
     wall_ahead: int = 200
     wall_ahead_count: int = 3
     contact_on: int = 1000
@@ -164,6 +172,13 @@ class JudgeRules:
         m = self.contact_min_s
         if isinstance(m, bool) or not isinstance(m, (int, float)) or not 0 <= m < 10:
             raise HarnessError(f"JudgeRules.contact_min_s must be robot seconds 0..10, got {m!r}")
+        if self.release_rule not in RELEASE_RULES:
+            raise HarnessError(
+                f"JudgeRules.release_rule must be one of {', '.join(RELEASE_RULES)}, got {self.release_rule!r}"
+            )
+        v = self.release_seen
+        if isinstance(v, bool) or not isinstance(v, int) or not 0 < v <= 2046:
+            raise HarnessError(f"JudgeRules.release_seen must be a rise of s2 + s3 in 1..2046, got {v!r}")
         a = self.arm_rest
         if isinstance(a, bool) or not isinstance(a, int) or not 0 <= a <= 255:
             raise HarnessError(f"JudgeRules.arm_rest must be an arm position 0..255, got {a!r}")
@@ -237,6 +252,7 @@ class SensorJudge:
         self._release_touch: dict[int, bool] = {}
         self._release_front: dict[int, tuple[int, int]] = {}
         self._arm: dict[int, int] = {}
+        self._pending_release: Optional[tuple[int, str, int]] = None  # (procedure, trigger rule's outcome, s2 + s3)
 
     # -- epochs ---------------------------------------------------------------------------------------
     def start_epoch(self, epoch: int) -> None:
@@ -249,13 +265,19 @@ class SensorJudge:
         self._release_touch.clear()
         self._release_front.clear()
         self._arm.clear()
+        self._pending_release = None
 
     def end_epoch(self, step: int, barrier: Optional[int]) -> list[JudgedEvent]:
-        """Settle what is still pending at the end of an epoch (``barrier``: one last reading, or None)."""
+        """Settle what is still pending at the end of an epoch (``barrier``: one last reading, or None); a release
+        not yet read after takes the rule at its trigger."""
         out: list[JudgedEvent] = []
         if self._pending_pickup is not None and barrier is not None:
             out += self._pickup_outcome(barrier)
         self._pending_pickup = None
+        if self._pending_release is not None:
+            proc, fallback, _ = self._pending_release
+            out.append(JudgedEvent(fallback, proc))
+        self._pending_release = None
         return out
 
     # -- every cycle ----------------------------------------------------------------------------------
@@ -264,6 +286,11 @@ class SensorJudge:
         out: list[JudgedEvent] = []
         if self._pending_pickup is not None and barrier is not None:
             out += self._pickup_outcome(barrier)
+        if self._pending_release is not None and ir is not None:
+            proc, _, before = self._pending_release
+            self._pending_release = None
+            seen = int(ir[2]) + int(ir[3]) - before >= self.rules.release_seen
+            out.append(JudgedEvent(RELEASE_INSIDE if seen else RELEASE_OUTSIDE, proc))
         if ir is not None and self.rules.contact_source == "ir":
             r = self.rules
             lit = max(ir[s] for s in r.contact_sensors)
@@ -342,14 +369,24 @@ class SensorJudge:
         touch = self._release_touch.pop(proc, False)
         arm = self._arm.get(proc)
         if arm is None:
-            return [JudgedEvent(by_ir, proc)]
-        r = self._release_front.pop(proc, (0, 0))
-        oblique = max(r) >= self.rules.release_oblique
-        outside = self.rules.arm_rested(arm) and (touch or oblique or by_ir == RELEASE_OUTSIDE)
-        return [JudgedEvent(RELEASE_OUTSIDE if outside else RELEASE_INSIDE, proc)]
+            outcome = by_ir
+        else:
+            oblique = max(self._release_front.get(proc, (0, 0))) >= self.rules.release_oblique
+            outside = self.rules.arm_rested(arm) and (touch or oblique or by_ir == RELEASE_OUTSIDE)
+            outcome = RELEASE_OUTSIDE if outside else RELEASE_INSIDE
+        if self.rules.release_rule == "after":
+            self._release_outcome[proc] = outcome  # the fallback, kept for on_release_end
+            return []
+        self._release_front.pop(proc, None)
+        return [JudgedEvent(outcome, proc)]
 
     def on_release_end(self, proc: int, step: int) -> list[JudgedEvent]:
-        """The release procedure's last step ran."""
+        """The release procedure's last step ran: with ``release_rule="after"`` the outcome is read from the next
+        reading of the sensors."""
+        if self.rules.release_rule == "after":
+            fallback = self._release_outcome.pop(proc, RELEASE_INSIDE)
+            front = self._release_front.pop(proc, (0, 0))
+            self._pending_release = (proc, fallback, front[0] + front[1])
         return []
 
 

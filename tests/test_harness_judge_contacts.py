@@ -138,7 +138,7 @@ def test_a_pickup_whose_arm_rests_on_a_wall_is_a_wall_grasp_at_once_whatever_the
     ],
 )
 def test_a_release_is_outside_when_the_arm_rests_on_the_wall_the_head_is_past(ir, arm, touching, outcome):
-    j = SensorJudge()
+    j = SensorJudge(JudgeRules(release_rule="trigger"))  # the rule at the trigger (also the epoch end's fallback)
     j.start_epoch(0)
     if touching:
         j.on_encoders(5, (100, 100), (5, 5), SPAN)
