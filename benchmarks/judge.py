@@ -20,7 +20,8 @@ cylinder, faces the right-hand wall at a random gap (0..45 mm) and angle (+-60 d
 the arm, reads the arm's position and opens; the truth's ``release_outside`` against the judge's rule (the arm
 resting on the wall and a wall ahead or close at a slant: ``JudgeRules``; the touch by the wheels is not
 scripted) and against the sensors alone, ``min(s2, s3) >= release_front``, for the default threshold and a few
-others; and the default rule: the rise of s2 + s3 from before the release to after it (``release_seen``).
+others; and the default rule: inside when the rule at the trigger says so and s2 + s3 rose from before the release
+to after it by ``release_seen`` or more.
 ``--no-downloads`` skips part 1.
 
 Prints one figure a line, as ``name: value unit``.
@@ -205,9 +206,9 @@ def main() -> None:
         print(f"judge, scripted releases outside in the sample: {100 * truth.mean():.1f} %")
         rested = rows[:, 2] < r.arm_rest
         at_trigger = rested & ((rows[:, 0] >= r.release_front) | (rows[:, 1] >= r.release_oblique))
-        after = rows[:, 4] < r.release_seen
+        after = at_trigger | (rows[:, 4] < r.release_seen)  # inside: both say so
         for name, judged in (
-            (f"the reading after against the trigger's, s2 + s3 up {r.release_seen} or more: inside (default)", after),
+            (f"inside at the trigger and s2 + s3 up {r.release_seen} or more after: inside (default)", after),
             ("at the trigger, the arm on the wall and the sensors (release_rule trigger)", at_trigger),
         ):
             tag = "" if judged is after else "at the trigger, "

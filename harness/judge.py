@@ -15,10 +15,12 @@ person sees. Two judges, with the simulator's event vocabulary:
     front sensors s0..s5 at or above ``wall_ahead`` (a wall is wide; the small target lights one or two);
   - ``release_outside`` / ``release_inside`` (``release_rule="after"``, the default): a cylinder released
     inside stands at the gripper's head, 32.5 mm ahead of the body, where the front sensors see it; one
-    released over a wall is gone. So the first reading after the release procedure (the robot has not moved
-    since the trigger) against the trigger's: the front sensors' sum ``s2 + s3`` up by ``release_seen`` or
-    more is a release inside, else outside. An epoch that ends before that reading falls back on the rule
-    at the trigger (``release_rule="trigger"``): the head is past a wall when the arm, lowered to release,
+    released over a wall is gone. So a release is inside when the rule at the trigger (below) says inside
+    and the first reading after the release procedure shows the cylinder: the front sensors' sum ``s2 + s3``
+    up on the trigger's by ``release_seen`` or more; else outside. Both are needed: a robot still creeping
+    into a wall when the stop arrives reads the wall brighter after, and a release at a steep wall looks
+    like one in the open at the trigger. An epoch that ends before that reading takes the rule at the trigger
+    alone (``release_rule="trigger"``): the head is past a wall when the arm, lowered to release,
     rests on the wall (the arm's position as the fingers open, as above) and at the release trigger the
     body touched the wall (the last encoder reading stalled, or a contact under way), or both front sensors
     (``min(s2, s3)``) were at or above ``release_front`` (a wall ahead), or one of them at or above
@@ -117,7 +119,7 @@ class JudgeRules:
     release_front: int = 40  #: the head is 32.5 mm beyond the body: any wall in view (docs/harness.md)
     release_oblique: int = 650  #: with the arm on a wall: one front sensor this bright is a wall close at a slant
     release_rule: str = "after"  #: "after": the reading after the release against the trigger's; "trigger": at it
-    release_seen: int = 200  #: s2 + s3 up by this much after the release: the cylinder stands in front (inside)
+    release_seen: int = 200  #: s2 + s3 up by this much after the release: the cylinder stands in front
     wall_ahead: int = 200
     wall_ahead_count: int = 3
     contact_on: int = 1000
@@ -287,10 +289,11 @@ class SensorJudge:
         if self._pending_pickup is not None and barrier is not None:
             out += self._pickup_outcome(barrier)
         if self._pending_release is not None and ir is not None:
-            proc, _, before = self._pending_release
+            proc, at_trigger, before = self._pending_release
             self._pending_release = None
             seen = int(ir[2]) + int(ir[3]) - before >= self.rules.release_seen
-            out.append(JudgedEvent(RELEASE_INSIDE if seen else RELEASE_OUTSIDE, proc))
+            inside = at_trigger == RELEASE_INSIDE and seen
+            out.append(JudgedEvent(RELEASE_INSIDE if inside else RELEASE_OUTSIDE, proc))
         if ir is not None and self.rules.contact_source == "ir":
             r = self.rules
             lit = max(ir[s] for s in r.contact_sensors)

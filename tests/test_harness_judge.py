@@ -111,6 +111,12 @@ def test_a_release_is_judged_from_the_reading_after_it_against_the_triggers():
     j.on_release_drop(2, 77)
     j.on_release_end(2, 88)
     assert kinds(j.on_reading(89, STEEP_WALL, 2)) == ["release_outside"]
+    # a robot still creeping into the wall when the stop arrives reads it brighter after: outside all the same
+    j.on_release_start(4, 100, [200, 500, 640, 700, 450, 150, 0, 0])
+    j.on_arm(4, 107, 208)
+    j.on_release_drop(4, 107)
+    j.on_release_end(4, 118)
+    assert kinds(j.on_reading(119, [260, 640, 900, 960, 560, 190, 0, 0], 2)) == ["release_outside"]
     # a procedure cycle (no IR) settles nothing; the epoch ending before a reading falls back on the trigger
     j.on_release_start(3, 480, WALL_AHEAD)
     j.on_arm(3, 487, 208)
