@@ -145,7 +145,7 @@ def replicate_command(
         typer.Option(
             "--time-scale", help="Robot seconds per real second of the mock robot and the host's 100 ms loop."
         ),
-    ] = 10.0,
+    ] = 5.0,
     epochs: Annotated[int, typer.Option("--epochs", help="Epochs of a test life, in simulation and on the robot.")] = 5,
     steps: Annotated[int, typer.Option("--steps", help="Steps of 100 ms per test epoch.")] = 500,
     world: Annotated[

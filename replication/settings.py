@@ -139,7 +139,7 @@ class ReplicationSettings:
     seed: int = 0
     workers: Optional[int] = None
     trials: int = 4
-    time_scale: float = 10.0
+    time_scale: float = 5.0
     epochs: int = 5
     steps: int = 500
     worlds: tuple[str, ...] = DEFAULT_WORLDS
