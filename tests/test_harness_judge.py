@@ -91,38 +91,29 @@ def test_a_grasp_that_got_nothing_at_a_wall_is_a_wall_grasp_and_at_a_target_is_n
     assert kinds(j.on_reading(60, QUIET, 3)) == ["pickup_nothing"]
 
 
+def _release(j, proc, step, trigger, after):
+    """One release procedure from its trigger reading to the first reading after it: what the judge says then
+    (nothing is said before)."""
+    j.on_release_start(proc, step, trigger)
+    assert j.on_arm(proc, step + 7, 208) == [] and kinds(j.on_release_drop(proc, step + 7)) == []
+    assert kinds(j.on_release_end(proc, step + 18)) == []
+    return kinds(j.on_reading(step + 19, after, 2))
+
+
 def test_a_release_is_judged_from_the_reading_after_it_against_the_triggers():
     j = SensorJudge()
     j.start_epoch(0)
     # at a wall: the cylinder goes over it, and the front sensors read after the release what they read before
-    j.on_release_start(0, 10, WALL_AHEAD)
-    assert j.on_arm(0, 17, 208) == [] and kinds(j.on_release_drop(0, 17)) == []
-    assert kinds(j.on_release_end(0, 28)) == []
-    assert kinds(j.on_reading(29, [300, 700, 1023, 1020, 640, 250, 0, 0], 2)) == ["release_outside"]
+    assert _release(j, 0, 10, WALL_AHEAD, [300, 700, 1023, 1020, 640, 250, 0, 0]) == ["release_outside"]
     # in the open: the cylinder stands at the head, in front of the body, where s2 and s3 now see it
-    j.on_release_start(1, 40, QUIET)
-    j.on_arm(1, 47, 208)
-    j.on_release_drop(1, 47)
-    j.on_release_end(1, 58)
-    assert kinds(j.on_reading(59, [5, 40, 480, 510, 30, 4, 1, 1], 2)) == ["release_inside"]
+    assert _release(j, 1, 40, QUIET, [5, 40, 480, 510, 30, 4, 1, 1]) == ["release_inside"]
     # a steep wall, where the rule at the trigger is wrong, is told by what stays in front
-    j.on_release_start(2, 70, STEEP_WALL)
-    j.on_arm(2, 77, 208)
-    j.on_release_drop(2, 77)
-    j.on_release_end(2, 88)
-    assert kinds(j.on_reading(89, STEEP_WALL, 2)) == ["release_outside"]
+    assert _release(j, 2, 70, STEEP_WALL, STEEP_WALL) == ["release_outside"]
     # a robot still creeping into the wall when the stop arrives reads it brighter after: outside all the same
-    j.on_release_start(4, 100, [200, 500, 640, 700, 450, 150, 0, 0])
-    j.on_arm(4, 107, 208)
-    j.on_release_drop(4, 107)
-    j.on_release_end(4, 118)
-    assert kinds(j.on_reading(119, [260, 640, 900, 960, 560, 190, 0, 0], 2)) == ["release_outside"]
+    creep = ([200, 500, 640, 700, 450, 150, 0, 0], [260, 640, 900, 960, 560, 190, 0, 0])
+    assert _release(j, 4, 100, *creep) == ["release_outside"]
     # a procedure cycle (no IR) settles nothing; the epoch ending before a reading falls back on the trigger
-    j.on_release_start(3, 480, WALL_AHEAD)
-    j.on_arm(3, 487, 208)
-    j.on_release_drop(3, 487)
-    j.on_release_end(3, 498)
-    assert kinds(j.on_reading(499, None, 2)) == []
+    assert _release(j, 3, 480, WALL_AHEAD, None) == []
     assert kinds(j.end_epoch(500, 2)) == ["release_outside"]
     with pytest.raises(HarnessError, match="release_rule"):
         JudgeRules(release_rule="later")
