@@ -752,6 +752,6 @@ def _world_provenance(ws: Any) -> dict[str, Any]:
     """The genome's record of its world: name, file, fingerprint; and the world's data when no file holds it (a
     world with a measured gripper or an experiment's ``[world_settings]``), so the genome runs without its run."""
     record: dict[str, Any] = {"name": ws.world.name, "file": ws.file, "sha256": ws.sha256}
-    if " with " in ws.file:
+    if not ws.file_holds_it:
         record["data"] = ws.world.to_dict()
     return record

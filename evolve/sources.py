@@ -161,8 +161,17 @@ class WorldSource:
         """The world as canonical JSON (what the evaluators rebuild it from)."""
         return json.dumps(self.world.to_dict(), sort_keys=True)
 
+    @property
+    def file_holds_it(self) -> bool:
+        """False when the world is a file's with changes (:func:`resolve_world`'s "FILE with ..." names: a measured
+        gripper, an experiment's ``[world_settings]``), so only its data describes it."""
+        return _DERIVED not in self.file
+
     def to_dict(self) -> dict[str, Any]:
         return {"name": self.world.name, "file": self.file, "sha256": self.sha256, "data": self.world.to_dict()}
+
+
+_DERIVED = " with "  # how resolve_world names a world changed from its file's
 
 
 def resolve_world(
@@ -192,9 +201,9 @@ def resolve_world(
         return WorldSource(world=world, file=packaged_world_file(path), sha256=_sha256(path))
     file = packaged_world_file(path)
     if gripper is not None:
-        file += f" with the gripper measured in {gripper}"
+        file += f"{_DERIVED}the gripper measured in {gripper}"
     if settings:
-        file += " with " + ", ".join(f"{k} = {json.dumps(v)}" for k, v in settings.items())
+        file += _DERIVED + ", ".join(f"{k} = {json.dumps(v)}" for k, v in settings.items())
     data = json.dumps(world.to_dict(), sort_keys=True).encode()
     return WorldSource(world=world, file=file, sha256=hashlib.sha256(data).hexdigest())
 

@@ -377,19 +377,14 @@ class SensorJudge:
             oblique = max(self._release_front.get(proc, (0, 0))) >= self.rules.release_oblique
             outside = self.rules.arm_rested(arm) and (touch or oblique or by_ir == RELEASE_OUTSIDE)
             outcome = RELEASE_OUTSIDE if outside else RELEASE_INSIDE
-        if self.rules.release_rule == "after":
-            self._release_outcome[proc] = outcome  # the fallback, kept for on_release_end
+        front = self._release_front.pop(proc, (0, 0))
+        if self.rules.release_rule == "after":  # settled by the next reading of the sensors (after the procedure)
+            self._pending_release = (proc, outcome, front[0] + front[1])
             return []
-        self._release_front.pop(proc, None)
         return [JudgedEvent(outcome, proc)]
 
     def on_release_end(self, proc: int, step: int) -> list[JudgedEvent]:
-        """The release procedure's last step ran: with ``release_rule="after"`` the outcome is read from the next
-        reading of the sensors."""
-        if self.rules.release_rule == "after":
-            fallback = self._release_outcome.pop(proc, RELEASE_INSIDE)
-            front = self._release_front.pop(proc, (0, 0))
-            self._pending_release = (proc, fallback, front[0] + front[1])
+        """The release procedure's last step ran."""
         return []
 
 

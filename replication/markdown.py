@@ -535,8 +535,9 @@ def replicate_report(
 def _delay_lines(results: Sequence[Any]) -> list[str]:
     """The link's sensing-to-action delay the robot's lives logged, beside the one the simulator applied."""
     parts = []
+    delays = [r.pty_timing()["sensing_to_action_median_s"] for r in results]
     for clock, what in (("pty", "over the pty"), ("virtual", "on the virtual clock")):
-        d = [r.pty_timing()["sensing_to_action_median_s"].get(clock) for r in results]
+        d = [x.get(clock) for x in delays]
         d = [x for x in d if x is not None]
         if d:
             parts.append(f"{what} {1000.0 * statistics.median(d):.1f} ms")
